@@ -1,0 +1,50 @@
+"""Kinematic matrix B and stiffness K = B^T diag(k) B (paper Eqs. 3-6, as restated in MODEL.md).
+
+DOF 3p + 0, 1, 2 of particle p: u_x, u_y, omega. Row 2e of B gives the opening v_n of interface e,
+row 2e + 1 its sliding v_t:
+    v_n = n . (u_j - u_i)
+    v_t = t . (u_j - u_i) - a_i * omega_i - a_j * omega_j
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import csr_matrix, diags
+
+from .specimen import Specimen
+
+
+def kinematic_matrix(spec: Specimen) -> csr_matrix:
+    """(2m, 3N) B over the existing interfaces of ``spec``."""
+    net = spec.network
+    nid = spec.network_id
+    i, j = net.i[nid], net.j[nid]
+    n = net.n[nid]
+    t = np.column_stack([-n[:, 1], n[:, 0]])
+    a_i, a_j = net.a_i[nid], net.a_j[nid]
+    m = len(nid)
+    zero = np.zeros(m)
+    # each row has 6 entries: (u_x, u_y, omega) of i, then of j
+    rows = np.repeat(np.arange(2 * m), 6)
+    ci = 3 * i[:, None] + np.arange(3)
+    cj = 3 * j[:, None] + np.arange(3)
+    cols_e = np.hstack([ci, cj])  # (m, 6)
+    cols = np.stack([cols_e, cols_e], axis=1).reshape(-1)
+    normal = np.column_stack([-n[:, 0], -n[:, 1], zero, n[:, 0], n[:, 1], zero])
+    slide = np.column_stack([-t[:, 0], -t[:, 1], -a_i, t[:, 0], t[:, 1], -a_j])
+    vals = np.stack([normal, slide], axis=1).reshape(-1)
+    return csr_matrix((vals, (rows, cols)), shape=(2 * m, 3 * spec.packing.n))
+
+
+def row_stiffness(spec: Specimen, cracked: np.ndarray, gone: np.ndarray) -> np.ndarray:
+    """(2m,) lbf/in: [phi*k_n, k_t] per interface; zero for interfaces that left the system."""
+    k = np.empty(2 * spec.m)
+    k[0::2] = np.where(cracked, 0.0, spec.kn)
+    k[1::2] = spec.kt
+    k[np.repeat(gone, 2)] = 0.0
+    return k
+
+
+def stiffness(B: csr_matrix, k: np.ndarray) -> csr_matrix:
+    """(3N, 3N) K = B^T diag(k) B, symmetric positive semi-definite."""
+    return (B.T @ diags(k) @ B).tocsr()

@@ -1,0 +1,224 @@
+"""The event-by-event (secant) engine: one crack event per ``step()``.
+
+MODEL.md, steps 1-3: solve for w = 1, Y = max Qbar_n / R_v over uncracked interfaces in tension,
+w_c = 1 / Y, crack every interface with s_v >= Y (1 - 1e-9), solve again. Particles and clusters
+that lose their load path leave at the event that loosens them (decided from the crack state).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from .assembly import kinematic_matrix, row_stiffness
+from .events import Event, StopRules
+from .linalg import ReferenceSolver, Solver
+from .rigidity import Rigidity, split_clusters
+from .specimen import Specimen
+
+TIE_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class State:
+    """The specimen at one instant; arrays are for the unit-free actual w."""
+
+    event: int  # 0 = intact; k = during/after event k
+    w: float  # in
+    P: float  # lbf
+    cracked: np.ndarray  # (m,) bool
+    gone: np.ndarray  # (m,) bool: interfaces of particles that left
+    active: np.ndarray  # (N,) bool: particles still in the system
+    u: np.ndarray  # (N, 3): u_x, u_y (in), omega (rad)
+    Qn: np.ndarray  # (m,) lbf: normal force (positive = tension)
+    Qt: np.ndarray  # (m,) lbf: shear force
+    ratio: np.ndarray  # (m,) Qn / R_v (0 on cracked and gone interfaces)
+
+
+class Engine:
+    """Stepping API over one specimen; ``history`` holds the events so far."""
+
+    def __init__(self, spec: Specimen, stop: StopRules | None = None,
+                 solver: Solver | None = None):
+        self.spec = spec
+        self.stop = stop or StopRules()
+        self.B = kinematic_matrix(spec)
+        self.Bt = self.B.T.tocsr()
+        N, m = spec.packing.n, spec.m
+        self.u0 = np.zeros(3 * N)
+        self.u0[3 * spec.top + 1] = 1.0
+        self.solver = solver or ReferenceSolver(self.B, self.u0)
+        self.rigidity = Rigidity(spec)
+        self.crack_energy = spec.strength**2 / (2 * spec.kn)
+        self.history: list[Event] = []
+        self.finished = False
+        self.stop_reason = ""
+        # crack state
+        self.cracked = np.zeros(m, bool)
+        self.gone = np.zeros(m, bool)
+        self.active = spec.kept.copy()
+        self.anchors = np.zeros(N, bool)
+        self.anchors[spec.anchor] = True
+        self._anchor_log: list[tuple[int, int]] = []  # (event, particle): anchors added later
+        self._W_f = 0.0
+        self._released = 0.0
+        self._peak = (0.0, 0.0)  # (P_peak, w) of the highest load so far
+        self._pending: np.ndarray | None = None  # rows changed since the last solve
+        self._settle(np.flatnonzero(spec.kept))
+        self._unit = self._solve()
+
+    # -- the state ---------------------------------------------------------------------------
+    def _free(self) -> np.ndarray:
+        free = np.repeat(self.active, 3)
+        free[3 * self.spec.bottom + 1] = False
+        free[3 * self.spec.top + 1] = False
+        free[3 * np.flatnonzero(self.anchors)] = False
+        return free
+
+    def _k(self) -> np.ndarray:
+        return row_stiffness(self.spec, self.cracked, self.gone)
+
+    def _solve(self):
+        u = self.solver.solve(self._k(), self._free(), self._pending)
+        self._pending = np.zeros(0, np.int64)
+        return self._forces(u)
+
+    def _forces(self, u: np.ndarray):
+        q = self._k() * (self.B @ u)
+        P = float((self.Bt @ q)[3 * self.spec.top + 1].sum())
+        return u, q[0::2], q[1::2], P
+
+    def _settle(self, candidates: np.ndarray) -> np.ndarray:
+        """Remove particles that came loose; returns their ids."""
+        left = self.rigidity.loose(candidates, self.active, self.cracked, self.gone,
+                                   self.anchors.astype(float))
+        all_left = [left]
+        while len(left):
+            self._remove(left)
+            more, new_anchors = split_clusters(self.spec, self.active, self.gone, self.anchors)
+            self.anchors[new_anchors] = True
+            self._anchor_log.extend((len(self.history) + 1, int(p)) for p in new_anchors)
+            if len(more):
+                self._remove(more)
+                all_left.append(more)
+            nb = self._neighbors(np.concatenate([left, more]))
+            left = self.rigidity.loose(nb, self.active, self.cracked, self.gone,
+                                       self.anchors.astype(float))
+            all_left.append(left)
+        return np.unique(np.concatenate(all_left)).astype(np.int64)
+
+    def _neighbors(self, ps: np.ndarray) -> np.ndarray:
+        r = self.rigidity
+        if not len(ps):
+            return np.zeros(0, np.int64)
+        es = np.concatenate([r.inc_e[r.inc_ptr[p]:r.inc_ptr[p + 1]] for p in ps])
+        return np.unique(np.concatenate([self.spec.i[es], self.spec.j[es]]))
+
+    def _remove(self, ps: np.ndarray) -> None:
+        self.active[ps] = False
+        r = self.rigidity
+        es = np.concatenate([r.inc_e[r.inc_ptr[p]:r.inc_ptr[p + 1]] for p in ps])
+        es = es[~self.gone[es]]
+        self.gone[es] = True
+        self._pending = None  # the free set changed: start the linear algebra over
+
+    # -- stepping ----------------------------------------------------------------------------
+    def step(self) -> Event | None:
+        """Advance exactly one crack event; None when the run is over (see ``stop_reason``)."""
+        if self.finished:
+            return None
+        st = self.stop
+        if st.max_events is not None and len(self.history) >= st.max_events:
+            return self._finish("max_events")
+        u, Qn, _, P = self._unit
+        s = np.where(self.cracked | self.gone, -np.inf, Qn / self.spec.strength)
+        Y = float(s.max()) if len(s) else -np.inf
+        if not Y > 0:
+            return self._finish("no_tension")
+        w_c = 1.0 / Y
+        if w_c > st.w_limit(self._peak[1]):
+            return self._finish("w_max")
+        crack = np.flatnonzero(s >= Y * (1 - TIE_TOL))
+        P_peak = P * w_c
+        self.cracked[crack] = True
+        self._W_f += float(self.crack_energy[crack].sum())
+        if self._pending is not None:
+            self._pending = np.concatenate([self._pending, 2 * crack])
+        left = self._settle(np.unique(np.concatenate([self.spec.i[crack], self.spec.j[crack]])))
+        self._unit = self._solve()
+        P_after = self._unit[3] * w_c
+        self._released += w_c * (P_peak - P_after) / 2
+        if P_peak > self._peak[0]:
+            self._peak = (P_peak, w_c)
+        ev = Event(
+            index=len(self.history) + 1,
+            w=w_c,
+            P_peak=P_peak,
+            P_after=P_after,
+            cracked=tuple(int(e) for e in crack),
+            W_f=self._W_f,
+            energy_released=self._released,
+            left=tuple(int(p) for p in left),
+        )
+        self.history.append(ev)
+        if st.stop_load_ratio is not None and P_after < st.stop_load_ratio * self._peak[0]:
+            self.finished, self.stop_reason = True, "stop_load_ratio"
+        return ev
+
+    def _finish(self, reason: str) -> None:
+        self.finished, self.stop_reason = True, reason
+        return None
+
+    def run(self) -> Iterator[Event]:
+        """Yield events until a stop rule ends the run."""
+        while (ev := self.step()) is not None:
+            yield ev
+
+    @property
+    def peak(self) -> tuple[float, float]:
+        """(P_peak, w) of the highest load so far."""
+        return self._peak
+
+    # -- the state at any past event ---------------------------------------------------------
+    def masks_at(self, k: int, before: bool = False):
+        """(cracked, gone, active) after event k (before its cracks if ``before``)."""
+        m = self.spec.m
+        cracked = np.zeros(m, bool)
+        active = self.spec.kept.copy()
+        upto = k - 1 if before else k
+        for ev in self.history[:upto]:
+            cracked[list(ev.cracked)] = True
+            active[list(ev.left)] = False
+        gone = ~(active[self.spec.i] & active[self.spec.j])
+        return cracked, gone, active
+
+    def state_at(self, k: int, before: bool = False) -> State:
+        """The specimen at event k (0: intact at the first event's w), re-solved from its masks."""
+        if not 0 <= k <= len(self.history):
+            raise IndexError(f"event {k} not computed (0..{len(self.history)})")
+        if k == 0:
+            before, kk = True, 1
+        else:
+            kk = k
+        w = self.history[kk - 1].w if self.history else 0.0
+        cracked, gone, active = self.masks_at(kk, before)
+        anchors = np.zeros_like(active)
+        anchors[self.spec.anchor] = True
+        for ev_k, p in self._anchor_log:
+            if ev_k <= (kk - 1 if before else kk):
+                anchors[p] = True
+        anchors &= active
+        k_rows = row_stiffness(self.spec, cracked, gone)
+        free = np.repeat(active, 3)
+        free[3 * self.spec.bottom + 1] = False
+        free[3 * self.spec.top + 1] = False
+        free[3 * np.flatnonzero(anchors)] = False
+        u = ReferenceSolver(self.B, self.u0).solve(k_rows, free, None)
+        q = k_rows * (self.B @ u) * w
+        P = float((self.Bt @ q)[3 * self.spec.top + 1].sum())
+        Qn, Qt = q[0::2], q[1::2]
+        ratio = np.where(cracked | gone, 0.0, Qn / self.spec.strength)
+        return State(event=k, w=w, P=P, cracked=cracked, gone=gone, active=active,
+                     u=(u * w).reshape(-1, 3), Qn=Qn, Qt=Qt, ratio=ratio)

@@ -1,0 +1,104 @@
+"""The engine's linear algebra behind one small interface.
+
+A solver returns the displacement field for the unit top displacement (w = 1) of the current
+crack state: K(k) u = 0 on the free DOFs, u = u0 on the prescribed ones, with
+K(k) = B^T diag(k) B. ``changed`` names the rows of B whose stiffness changed since the last call
+(None: start over), so an incremental solver can update instead of refactoring.
+
+Mechanisms (modes that deform no spring) carry no force; those the engine cannot see from the
+crack state are caught here: a factorization that fails, or a solution whose relative residual is
+above ``RESIDUAL_TOL``, is redone on K + delta*diag(K) with iterative refinement against the true
+K. The null-space part of the right-hand side is zero, so refinement converges on the range of K
+and the forces come out exact; only the (non-unique) mechanism displacement is arbitrary.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+from scipy.sparse import csc_matrix, csr_matrix, diags
+from scipy.sparse.linalg import splu
+
+from .errors import RigidintError
+
+RESIDUAL_TOL = 1e-10
+REGULARIZATION = 1e-12
+
+
+class Solver(Protocol):
+    name: str
+    regularized_solves: int
+
+    def solve(self, k: np.ndarray, free: np.ndarray, changed: np.ndarray | None) -> np.ndarray:
+        """(3N,) displacements for w = 1; k (2m,) row stiffness; free (3N,) bool."""
+        ...
+
+
+def factorize(A: csc_matrix):
+    """Sparse LU with the options that suit these symmetric positive definite systems."""
+    return splu(
+        A,
+        permc_spec="MMD_AT_PLUS_A",
+        diag_pivot_thresh=0.0,
+        options={"SymmetricMode": True},
+    )
+
+
+def relative_residual(A, x: np.ndarray, b: np.ndarray) -> float:
+    nb = np.linalg.norm(b)
+    return float(np.linalg.norm(A @ x - b) / nb) if nb > 0 else float(np.linalg.norm(A @ x))
+
+
+def robust_solve(A: csr_matrix, b: np.ndarray, lu=None) -> tuple[np.ndarray, bool]:
+    """Solve A x = b for symmetric PSD A; returns (x, regularized)."""
+    if lu is not None:
+        try:
+            x = lu.solve(b)
+            if np.all(np.isfinite(x)) and relative_residual(A, x, b) < RESIDUAL_TOL:
+                return x, False
+        except RuntimeError:
+            pass
+    d = A.diagonal()
+    scale = np.where(d > 0, d, d.max() if d.size and d.max() > 0 else 1.0)
+    lu_reg = factorize((A + diags(REGULARIZATION * scale)).tocsc())
+    x = lu_reg.solve(b)
+    for _ in range(50):
+        res = b - A @ x
+        if np.linalg.norm(res) <= RESIDUAL_TOL * 1e-2 * max(np.linalg.norm(b), 1e-300):
+            return x, True
+        x = x + lu_reg.solve(res)
+    if relative_residual(A, x, b) < RESIDUAL_TOL:
+        return x, True
+    raise RigidintError(
+        "solver: the linear system has no solution (a mechanism that carries load); "
+        f"relative residual {relative_residual(A, x, b):.3g}"
+    )
+
+
+class ReferenceSolver:
+    """Assemble and factorize K_FF from scratch for every state: the 1987 way, and the oracle."""
+
+    name = "reference"
+
+    def __init__(self, B: csr_matrix, u0: np.ndarray):
+        self.B = B
+        self.Bt = B.T.tocsr()
+        self.u0 = u0
+        self.regularized_solves = 0
+
+    def solve(self, k: np.ndarray, free: np.ndarray, changed: np.ndarray | None) -> np.ndarray:
+        K = (self.Bt @ diags(k) @ self.B).tocsr()
+        f = np.flatnonzero(free)
+        Kff = K[f][:, f]
+        b = -(K[f] @ self.u0)
+        u = self.u0.copy()
+        if len(f):
+            try:
+                lu = factorize(Kff.tocsc())
+            except RuntimeError:
+                lu = None
+            x, reg = robust_solve(Kff, b, lu)
+            self.regularized_solves += reg
+            u[f] = x
+        return u

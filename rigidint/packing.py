@@ -1,0 +1,256 @@
+"""Dense random packing of non-overlapping discs in a rectangle, by construction.
+
+Method (a gap-controlled advancing front, in the spirit of Feng, Han & Owen 2003): discs are placed
+one at a time, each tangent *up to a random gap* to two already placed discs (or to one disc and a
+wall). The front advances from the left edge: the placed disc with the smallest x that still has
+room is the anchor, and the new disc goes to the candidate position around it with the smallest x.
+The next size is drawn at random from the remaining pool; when it does not fit around the anchor,
+the largest remaining size class that fits is used (holes are filled by small discs), and an anchor
+around which not even the smallest remaining disc fits is retired. Every new disc thus touches two
+neighbors within a gap of ``gap[0]..gap[1]`` times the smaller radius, which keeps the interface
+network connected at small beta, and every gap (disc-disc and disc-wall) is at least ``gap[0]``
+times the smaller radius. Work per disc is bounded (a fixed neighborhood in a cell grid), so the
+whole packing is linear in the number of discs.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import RigidintError
+from .gradation import Gradation
+
+_N_BINS = 12
+
+
+@dataclass(frozen=True)
+class Packing:
+    """Discs in the specimen [0, width] x [0, height]."""
+
+    x: np.ndarray  # (N, 2) float64, in: disc centers
+    r: np.ndarray  # (N,) float64, in: disc radii
+    width: float  # in
+    height: float  # in
+    class_edges: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (K+1,) in, diameters
+
+    @property
+    def n(self) -> int:
+        return len(self.r)
+
+    def area_fractions(self) -> dict[str, float]:
+        """Measured disc area over specimen area, per size class and in all."""
+        area = np.pi * self.r**2
+        total = self.width * self.height
+        out: dict[str, float] = {}
+        edges = self.class_edges
+        d = 2 * self.r
+        for k in range(len(edges) - 1):
+            last = k == len(edges) - 2
+            sel = (d >= edges[k]) & ((d <= edges[k + 1]) if last else (d < edges[k + 1]))
+            out[f"{edges[k]:.3g}-{edges[k + 1]:.3g}"] = float(area[sel].sum() / total)
+        out["all"] = float(area.sum() / total)
+        return out
+
+
+def pack(
+    gradation: Gradation,
+    width: float | None,
+    height: float,
+    seed: int,
+    gap: tuple[float, float] = (0.02, 0.1),
+) -> Packing:
+    """Pack the discs of ``gradation`` into the specimen.
+
+    ``width=None`` (count-based gradations only): the specimen is as wide as the packing needs,
+    closed at ``gap[0]`` beyond the rightmost disc. Raises RigidintError naming the parameter when
+    the discs do not fit.
+    """
+    g_lo, g_hi = gap
+    if not (0 < g_lo <= g_hi < 0.5):
+        raise RigidintError(f"particles.gap: need 0 < gap[0] <= gap[1] < 0.5, got {list(gap)}")
+    if not (math.isfinite(height) and height > 0):
+        raise RigidintError(f"specimen.height: must be > 0, got {height}")
+    if width is not None and not (math.isfinite(width) and width > 0):
+        raise RigidintError(f"specimen.width: must be > 0, got {width}")
+    if width is None and gradation.kind == "fuller":
+        raise RigidintError("specimen.width: 'auto' needs a gradation with fixed counts (paper1987)")
+    rng = np.random.default_rng(seed)
+    radii = gradation.radii(rng, (width or 0.0) * height)
+    if len(radii) == 0:
+        raise RigidintError("particles: the gradation gives no discs for this specimen")
+    if 2 * radii.max() * (1 + g_lo) > height or (
+        width is not None and 2 * radii.max() * (1 + g_lo) > width
+    ):
+        raise RigidintError(
+            f"particles: the largest disc (d = {2 * radii.max():.3g} in) does not fit in the "
+            f"specimen ({width} x {height} in)"
+        )
+    x, y, r = _place(radii, width, height, g_lo, g_hi, rng)
+    placed = len(r)
+    if placed < len(radii):
+        need = np.pi * np.sum(radii**2)
+        got = np.pi * np.sum(r**2)
+        what = (
+            "particles.aggregate_fraction"
+            if gradation.kind == "fuller"
+            else "specimen.width/specimen.height"
+        )
+        raise RigidintError(
+            f"{what}: the discs do not fit: {len(radii)} discs ({need:.4g} in^2) requested, only "
+            f"{placed} ({got:.4g} in^2) fit in the {width} x {height} in specimen at "
+            f"gap = {list(gap)}; lower the fraction or enlarge the specimen"
+        )
+    if width is None:
+        width = float(np.max(x + r * (1 + g_lo)))
+    return Packing(
+        x=np.column_stack([x, y]),
+        r=r,
+        width=float(width),
+        height=float(height),
+        class_edges=gradation.class_edges(),
+    )
+
+
+class _Pool:
+    """Remaining radii in size bins; draws follow the random placement order."""
+
+    def __init__(self, radii: np.ndarray, rng: np.random.Generator):
+        lo, hi = radii.min(), radii.max()
+        edges = np.geomspace(lo, hi * (1 + 1e-12), _N_BINS + 1) if hi > lo else None
+        idx = np.zeros(len(radii), int) if edges is None else np.searchsorted(edges, radii) - 1
+        idx = np.clip(idx, 0, _N_BINS - 1)
+        self.bins: list[list[float]] = [[] for _ in range(_N_BINS)]
+        for rr, b in zip(radii[::-1].tolist(), idx[::-1].tolist(), strict=True):
+            self.bins[b].append(rr)  # reversed, so that pop() yields the original order
+        self.order = idx.tolist()  # bin of each draw in placement order
+        self.next = 0
+        self.left = len(radii)
+
+    def nonempty(self) -> list[int]:
+        return [b for b in range(_N_BINS) if self.bins[b]]
+
+
+def _place(radii, width, height, g_lo, g_hi, rng):
+    n_max = len(radii)
+    W = math.inf if width is None else float(width)
+    H = float(height)
+    r_max = float(radii.max())
+    cell = 2 * r_max * (1 + g_hi)
+    X = np.empty(n_max)
+    Y = np.empty(n_max)
+    R = np.empty(n_max)
+    grid: dict[tuple[int, int], list[int]] = {}
+    n = 0
+    pool = _Pool(radii, rng)
+    queue: list[tuple[float, float, int]] = []  # (x, y, id): anchors, leftmost first
+
+    def add(px: float, py: float, pr: float) -> None:
+        nonlocal n
+        X[n], Y[n], R[n] = px, py, pr
+        grid.setdefault((int(px // cell), int(py // cell)), []).append(n)
+        heapq.heappush(queue, (px, py, n))
+        n += 1
+
+    def neighbors(px: float, py: float, reach: float) -> np.ndarray:
+        k = int(math.ceil(reach / cell))
+        cx, cy = int(px // cell), int(py // cell)
+        ids: list[int] = []
+        for ix in range(cx - k, cx + k + 1):
+            for iy in range(cy - k, cy + k + 1):
+                ids.extend(grid.get((ix, iy), ()))
+        return np.array(ids, dtype=np.int64)
+
+    def fits_around(p: int, rr: float) -> tuple[float, float] | None:
+        """Smallest-x valid position of a disc of radius rr tangent (up to a gap) to disc p."""
+        xp, yp, rp = X[p], Y[p], R[p]
+        q = neighbors(xp, yp, rp + 2 * rr * (1 + g_hi) + r_max * (1 + g_hi))
+        xq, yq, rq = X[q], Y[q], R[q]
+        rho_p = rp + rr + rng.uniform(g_lo, g_hi) * min(rr, rp)
+        others = q != p
+        xo, yo, ro = xq[others], yq[others], rq[others]
+        rho_q = ro + rr + rng.uniform(g_lo, g_hi, len(ro)) * np.minimum(rr, ro)
+        # circle-circle intersections (two per neighbor)
+        dx, dy = xo - xp, yo - yp
+        d2 = dx * dx + dy * dy
+        d = np.sqrt(d2)
+        ok = (d < rho_p + rho_q) & (d > abs(rho_p - rho_q))
+        dx, dy, d, d2, rq_ = dx[ok], dy[ok], d[ok], d2[ok], rho_q[ok]
+        a = (rho_p * rho_p - rq_ * rq_ + d2) / (2 * d)
+        hh = np.sqrt(np.maximum(rho_p * rho_p - a * a, 0.0))
+        mx, my = xp + a * dx / d, yp + a * dy / d
+        cx = np.concatenate([mx - hh * dy / d, mx + hh * dy / d])
+        cy = np.concatenate([my + hh * dx / d, my - hh * dx / d])
+        # circle-wall intersections: walls at distance rr*(1+gw) inside the box
+        wall = rr * (1 + rng.uniform(g_lo, g_hi))
+        wx: list[float] = []
+        wy: list[float] = []
+        for line_y in (wall, H - wall):
+            s = rho_p * rho_p - (line_y - yp) ** 2
+            if s >= 0:
+                s = math.sqrt(s)
+                wx += [xp - s, xp + s]
+                wy += [line_y, line_y]
+        for line_x in (wall, W - wall):
+            s = rho_p * rho_p - (line_x - xp) ** 2
+            if math.isfinite(line_x) and s >= 0:
+                s = math.sqrt(s)
+                wx += [line_x, line_x]
+                wy += [yp - s, yp + s]
+        cx = np.concatenate([cx, wx])
+        cy = np.concatenate([cy, wy])
+        lim = rr * (1 + g_lo) * (1 - 1e-12)
+        inside = (cx >= lim) & (cy >= lim) & (cy <= H - lim) & (cx <= W - lim)
+        cx, cy = cx[inside], cy[inside]
+        if len(cx) == 0:
+            return None
+        need = (rr + rq + g_lo * np.minimum(rr, rq)) * (1 - 1e-12)
+        ddx = cx[:, None] - xq[None, :]
+        ddy = cy[:, None] - yq[None, :]
+        free = np.all(ddx * ddx + ddy * ddy >= need * need, axis=1)
+        if not free.any():
+            return None
+        cx, cy = cx[free], cy[free]
+        k = int(np.lexsort((cy, cx))[0])
+        return float(cx[k]), float(cy[k])
+
+    # first disc in the bottom-left corner
+    b0 = pool.order[0]
+    r0 = pool.bins[b0].pop()
+    pool.next, pool.left = 1, pool.left - 1
+    g0 = 1 + rng.uniform(g_lo, g_hi)
+    add(r0 * g0, r0 * g0, r0)
+    while pool.left and queue:
+        _, _, p = queue[0]
+        b = pool.order[pool.next]
+        rr = pool.bins[b][-1]
+        pos = fits_around(p, rr)
+        if pos is None:
+            # a smaller size class that fits, by bisection over the nonempty classes below b
+            below = [c for c in pool.nonempty() if c < b]
+            if not below or (pos := fits_around(p, pool.bins[below[0]][-1])) is None:
+                heapq.heappop(queue)  # retired: not even the smallest disc fits around it
+                continue
+            lo, hi = 0, len(below)  # below[lo] fits, below[hi] (or b) does not
+            best = pos
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                trial = fits_around(p, pool.bins[below[mid]][-1])
+                if trial is None:
+                    hi = mid
+                else:
+                    lo, best = mid, trial
+            b_used = below[lo]
+            pos = best
+            # the preferred draw stays first in line: swap bins in the order list
+            j = pool.order.index(b_used, pool.next)
+            pool.order[j] = b
+        else:
+            b_used = b
+        pool.next += 1
+        pool.left -= 1
+        add(pos[0], pos[1], pool.bins[b_used].pop())
+    return X[:n].copy(), Y[:n].copy(), R[:n].copy()

@@ -1,0 +1,134 @@
+"""Which particles lose their last load path, decided from the crack state (never the solver).
+
+A particle is loose when its intact constraint rows (2 per uncracked interface, 1 per cracked one,
+1 per prescribed displacement) no longer fix its 3 DOFs: the rank of those rows is below 3. A loose
+particle carries no force: it leaves the system with its interfaces, which may loosen its
+neighbors in turn. A cluster cut off from the supports (no path through interfaces to both a
+bottom and a top particle) carries no force either and leaves. A cluster that still spans bottom
+and top but lost the anchor keeps its load but can slide sideways: it gets an anchor of its own.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
+
+from .specimen import Specimen
+
+RANK_TOL = 1e-10
+
+
+class Rigidity:
+    """Constraint geometry of a specimen, for local rank tests after each event."""
+
+    def __init__(self, spec: Specimen):
+        self.spec = spec
+        N, m = spec.packing.n, spec.m
+        i, j = spec.i, spec.j
+        n = spec.network.n[spec.network_id]
+        c = spec.network.c[spec.network_id]
+        x, r = spec.packing.x, spec.packing.r
+        t = np.column_stack([-n[:, 1], n[:, 0]])
+        # incidence: particle -> (interface, side) as CSR
+        owner = np.concatenate([i, j])
+        self.inc_ptr = np.concatenate([[0], np.cumsum(np.bincount(owner, minlength=N))])
+        order = np.argsort(owner, kind="stable")
+        self.inc_e = np.concatenate([np.arange(m), np.arange(m)])[order]
+        self.inc_p = owner[order]
+        # the constraint rows on the particle's own DOFs (u_x, u_y, omega * r_p), unit length
+        p = self.inc_p
+        e = self.inc_e
+        arm = c[e] - x[p]
+        perp = np.column_stack([-arm[:, 1], arm[:, 0]]) / r[p][:, None]
+        self.row_n = np.column_stack([n[e], np.einsum("ij,ij->i", n[e], perp)])
+        self.row_t = np.column_stack([t[e], np.einsum("ij,ij->i", t[e], perp)])
+        bc = np.zeros((N, 3, 3))
+        bc[spec.bottom, 1, 1] = 1.0
+        bc[spec.top, 1, 1] = 1.0
+        bc[spec.anchor, 0, 0] = 1.0
+        self.bc = bc
+
+    def loose(self, candidates: np.ndarray, active: np.ndarray, cracked: np.ndarray,
+              gone: np.ndarray, extra_bc: np.ndarray | None = None) -> np.ndarray:
+        """Particles among ``candidates`` (and, in cascade, their neighbors) that come loose.
+
+        active (N,) bool, cracked (m,) bool, gone (m,) bool. Returns sorted particle ids; does not
+        modify its inputs.
+        """
+        active = active.copy()
+        gone = gone.copy()
+        out: list[int] = []
+        todo = np.unique(candidates)
+        while len(todo):
+            todo = todo[active[todo]]
+            if not len(todo):
+                break
+            gram = self._gram(todo, cracked, gone, extra_bc)
+            lam = np.linalg.eigvalsh(gram)
+            bad = todo[lam[:, 0] <= RANK_TOL * np.maximum(lam[:, 2], 1e-300)]
+            if not len(bad):
+                break
+            out.extend(bad.tolist())
+            active[bad] = False
+            es = np.concatenate([self.inc_e[self.inc_ptr[p]:self.inc_ptr[p + 1]] for p in bad])
+            es = es[~gone[es]]
+            gone[es] = True
+            nb = np.concatenate([self.spec.i[es], self.spec.j[es]])
+            todo = np.unique(nb[active[nb]])
+        return np.array(sorted(out), dtype=np.int64)
+
+    def _gram(self, ps: np.ndarray, cracked, gone, extra_bc) -> np.ndarray:
+        lo, hi = self.inc_ptr[ps], self.inc_ptr[ps + 1]
+        cnt = hi - lo
+        sel = np.concatenate([np.arange(a, b) for a, b in zip(lo, hi, strict=True)]) if len(ps) else \
+            np.zeros(0, np.int64)
+        which = np.repeat(np.arange(len(ps)), cnt)
+        e = self.inc_e[sel]
+        live = ~gone[e]
+        wn = (live & ~cracked[e]).astype(float)
+        wt = live.astype(float)
+        rn, rt = self.row_n[sel], self.row_t[sel]
+        contrib = (wn[:, None, None] * rn[:, :, None] * rn[:, None, :]
+                   + wt[:, None, None] * rt[:, :, None] * rt[:, None, :])
+        gram = self.bc[ps].copy()
+        if extra_bc is not None:
+            gram[:, 0, 0] += extra_bc[ps]
+        np.add.at(gram, which, contrib)
+        return gram
+
+
+def components(spec: Specimen, active: np.ndarray, gone: np.ndarray) -> np.ndarray:
+    """(N,) int: component label of each particle over the live interfaces (-1 if inactive)."""
+    N = spec.packing.n
+    live = ~gone
+    g = csr_matrix((np.ones(int(live.sum())), (spec.i[live], spec.j[live])), shape=(N, N))
+    _, lab = connected_components(g, directed=False)
+    return np.where(active, lab, -1)
+
+
+def split_clusters(spec: Specimen, active: np.ndarray, gone: np.ndarray, anchors: np.ndarray):
+    """After particles left: (particles cut off from a load path, new anchors for spanning parts).
+
+    ``anchors`` (N,) bool marks particles whose u_x is fixed. A component keeps its load only if it
+    holds a bottom and a top particle; such a component without an anchor gets its leftmost bottom
+    particle as one.
+    """
+    lab = components(spec, active, gone)
+    N = spec.packing.n
+    is_b = np.zeros(N, bool)
+    is_b[spec.bottom] = True
+    is_t = np.zeros(N, bool)
+    is_t[spec.top] = True
+    leave: list[np.ndarray] = []
+    new_anchor: list[int] = []
+    x = spec.packing.x[:, 0]
+    for comp in np.unique(lab[lab >= 0]):
+        members = np.flatnonzero(lab == comp)
+        if not (is_b[members].any() and is_t[members].any()):
+            leave.append(members)
+        elif not anchors[members].any():
+            bs = members[is_b[members]]
+            new_anchor.append(int(bs[np.lexsort((bs, x[bs]))[0]]))
+    left = np.concatenate(leave) if leave else np.zeros(0, np.int64)
+    return np.sort(left), np.array(new_anchor, dtype=np.int64)
