@@ -1,0 +1,154 @@
+"""Reading particle files and writing a run's outputs (CSV and JSON)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .errors import RigidintError
+from .events import Event
+from .packing import Packing
+from .specimen import Specimen
+
+
+def read_particles(path: str | Path, width: float | None, height: float) -> Packing:
+    """A CSV with header x,y,r (extra columns ignored); particle ids are row order."""
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            reader = csv.reader(fh)
+            header = [h.strip() for h in next(reader, [])]
+            rows = [row for row in reader if row and any(c.strip() for c in row)]
+    except (OSError, UnicodeDecodeError) as e:
+        raise RigidintError(f"particles.file: cannot read {path}: {e}") from None
+    except csv.Error as e:
+        raise RigidintError(f"particles.file: {path} is not a CSV file: {e}") from None
+    missing = [c for c in ("x", "y", "r") if c not in header]
+    if missing:
+        raise RigidintError(
+            f"particles.file: {path} needs a header with x,y,r; missing {', '.join(missing)}"
+        )
+    cols = [header.index(c) for c in ("x", "y", "r")]
+    data = np.empty((len(rows), 3))
+    for k, row in enumerate(rows):
+        try:
+            data[k] = [float(row[c]) for c in cols]
+        except (ValueError, IndexError):
+            raise RigidintError(
+                f"particles.file: {path} line {k + 2}: x, y, r must be numbers, got {row}"
+            ) from None
+    if len(data) < 2:
+        raise RigidintError(f"particles.file: {path} holds fewer than 2 particles")
+    if not np.all(np.isfinite(data)):
+        k = int(np.flatnonzero(~np.all(np.isfinite(data), axis=1))[0])
+        raise RigidintError(f"particles.file: {path} line {k + 2}: x, y, r must be finite")
+    x, r = data[:, :2], data[:, 2]
+    if np.any(r <= 0):
+        k = int(np.argmax(r <= 0))
+        raise RigidintError(f"particles.file: {path} line {k + 2}: radius must be > 0, got {r[k]}")
+    W = float(np.max(x[:, 0] + r)) if width is None else float(width)
+    out = (x[:, 0] < 0) | (x[:, 0] > W) | (x[:, 1] < 0) | (x[:, 1] > height)
+    if out.any():
+        k = int(np.argmax(out))
+        raise RigidintError(
+            f"particles.file: {path} line {k + 2}: center ({x[k, 0]}, {x[k, 1]}) lies outside "
+            f"the specimen [0, {W:.4g}] x [0, {height:.4g}]"
+        )
+    pairs = cKDTree(x).query_pairs(2 * r.max(), output_type="ndarray")
+    if len(pairs):
+        d = np.linalg.norm(x[pairs[:, 1]] - x[pairs[:, 0]], axis=1)
+        bad = d <= r[pairs[:, 0]] + r[pairs[:, 1]]
+        if bad.any():
+            a, b = sorted(pairs[np.argmax(bad)])
+            raise RigidintError(
+                f"particles.file: {path}: particles {a} and {b} overlap or touch; "
+                "every gap must be positive"
+            )
+    return Packing(x=x.copy(), r=r.copy(), width=W, height=float(height),
+                   class_edges=np.array([2 * r.min(), 2 * r.max()]))
+
+
+def _fmt(v: float) -> str:
+    return repr(float(v))
+
+
+def write_particles(path: Path, spec: Specimen) -> None:
+    p = spec.packing
+    with open(path, "w", newline="") as fh:
+        fh.write("id,x,y,r,kept\n")
+        for k in range(p.n):
+            fh.write(f"{k},{_fmt(p.x[k, 0])},{_fmt(p.x[k, 1])},{_fmt(p.r[k])},"
+                     f"{int(spec.kept[k])}\n")
+
+
+def write_interfaces(path: Path, spec: Specimen) -> None:
+    net, nid = spec.network, spec.network_id
+    cols = [spec.i, spec.j, net.c[nid, 0], net.c[nid, 1], net.n[nid, 0], net.n[nid, 1],
+            net.A[nid], net.h[nid], spec.kn, spec.kt, spec.strength]
+    with open(path, "w", newline="") as fh:
+        fh.write("id,i,j,cx,cy,nx,ny,A,h,kn,kt,R\n")
+        for e in range(spec.m):
+            vals = [str(int(cols[0][e])), str(int(cols[1][e]))] + [_fmt(c[e]) for c in cols[2:]]
+            fh.write(f"{e}," + ",".join(vals) + "\n")
+
+
+def write_events(path: Path, events: Iterable[Event]) -> None:
+    with open(path, "w", newline="") as fh:
+        fh.write("event,w,P_peak,P_after,W_f,energy_released,cracked,left\n")
+        for ev in events:
+            fh.write(
+                f"{ev.index},{_fmt(ev.w)},{_fmt(ev.P_peak)},{_fmt(ev.P_after)},{_fmt(ev.W_f)},"
+                f"{_fmt(ev.energy_released)},{' '.join(map(str, ev.cracked))},"
+                f"{' '.join(map(str, ev.left))}\n"
+            )
+
+
+def write_json(path: Path, data: dict[str, Any]) -> None:
+    with open(path, "w") as fh:
+        json.dump(data, fh, indent=2, sort_keys=False, default=_json_default)
+        fh.write("\n")
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.integer):
+        return int(o)
+    if isinstance(o, np.floating):
+        return float(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o).__name__)
+
+
+class OutputDir:
+    """Files go to a hidden sibling folder first and move into place only on success."""
+
+    def __init__(self, out: str | Path):
+        self.out = Path(out)
+        if self.out.exists() and not self.out.is_dir():
+            raise RigidintError(f"--out: {out} exists and is not a directory")
+        parent = self.out.resolve().parent
+        if not parent.is_dir():
+            raise RigidintError(f"--out: the parent folder {parent} does not exist")
+        if not os.access(parent, os.W_OK):
+            raise RigidintError(f"--out: cannot write in {parent}")
+        self.tmp = Path(tempfile.mkdtemp(prefix=f".{self.out.name}.", dir=parent))
+
+    def path(self, name: str) -> Path:
+        return self.tmp / name
+
+    def commit(self) -> None:
+        self.out.mkdir(exist_ok=True)
+        for f in self.tmp.iterdir():
+            os.replace(f, self.out / f.name)
+        self.tmp.rmdir()
+
+    def discard(self) -> None:
+        shutil.rmtree(self.tmp, ignore_errors=True)

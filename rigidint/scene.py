@@ -1,0 +1,248 @@
+"""Scene files (TOML): the one place where user input is checked.
+
+A scene names the specimen, the material, the interfaces, the notch, the particles, the stop rules
+and the outputs. ``load_scene`` validates types, ranges and unknown keys once, with errors that name
+``table.key``; everything after it trusts the Scene.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from .errors import RigidintError
+
+_NUM = (int, float)
+
+# table -> key -> (allowed python types, default); "auto" is allowed where str is listed
+SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], Any]]] = {
+    "specimen": {
+        "width": ((*_NUM, str), "auto"),
+        "height": (_NUM, 16.0),
+        "thickness": (_NUM, 1.0),
+    },
+    "material": {"E": (_NUM, 2.84e6), "G": (_NUM, 1.42e6), "ft": (_NUM, 355.0)},
+    "interfaces": {"beta": (_NUM, 1.2)},
+    "notch": {"depth": (_NUM, 0.0), "y": ((*_NUM, str), "auto")},
+    "particles": {
+        "gradation": ((str,), "paper1987"),
+        "seed": ((int,), 0),
+        "d_min": (_NUM, 0.4),
+        "d_max": (_NUM, 1.6),
+        "q": (_NUM, 0.5),
+        "aggregate_fraction": (_NUM, 0.6),
+        "gap": ((list,), [0.02, 0.1]),
+        "file": ((str,), ""),
+    },
+    "run": {
+        "max_events": ((int,), 0),
+        "w_max": (_NUM, 0.0),
+        "w_max_over_peak": (_NUM, 0.0),
+        "stop_load_ratio": (_NUM, 0.0),
+        "engine": ((str,), "auto"),
+    },
+    "output": {
+        "particles": ((bool,), True),
+        "interfaces": ((bool,), True),
+        "events": ((bool,), True),
+        "summary": ((bool,), True),
+    },
+}
+TOP_LEVEL = {"title": (str,), "description": (str,)}
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Validated scene: ``values[table][key]`` with defaults filled in; paths resolved."""
+
+    values: dict[str, dict[str, Any]] = field(default_factory=dict)
+    title: str = ""
+    description: str = ""
+    source: str = ""  # the scene file, or "" for a scene built in code
+
+    def __getitem__(self, table: str) -> dict[str, Any]:
+        return self.values[table]
+
+    def get(self, dotted: str) -> Any:
+        table, key = dotted.split(".", 1)
+        return self.values[table][key]
+
+    def with_values(self, **dotted: Any) -> Scene:
+        """A copy with ``{"table.key": value}`` changes, validated like a file."""
+        raw = {t: dict(v) for t, v in self.values.items()}
+        for k, v in dotted.items():
+            t, key = _split_key(k)
+            raw[t][key] = v
+        return replace(self, values=_validate(raw, self._base()))
+
+    def _base(self) -> Path:
+        return Path(self.source).parent if self.source else Path.cwd()
+
+    def as_dict(self) -> dict[str, Any]:
+        return {t: dict(v) for t, v in self.values.items()}
+
+
+def _split_key(dotted: str) -> tuple[str, str]:
+    if "." not in dotted:
+        raise RigidintError(f"--set: {dotted!r} must be table.key, e.g. interfaces.beta")
+    t, key = dotted.split(".", 1)
+    if t not in SCHEMA:
+        raise RigidintError(f"scene: unknown table [{t}] (tables: {', '.join(SCHEMA)})")
+    if key not in SCHEMA[t]:
+        raise RigidintError(
+            f"scene: unknown key {t}.{key} (keys of [{t}]: {', '.join(SCHEMA[t])})"
+        )
+    return t, key
+
+
+def default_scene() -> Scene:
+    return Scene(values=_validate({}, Path.cwd()))
+
+
+def load_scene(path: str | Path, overrides: list[str] | None = None) -> Scene:
+    """Read and validate a scene file; ``overrides`` are 'table.key=value' strings (TOML values)."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as e:
+        raise RigidintError(f"scene: cannot read {path}: {e.strerror or e}") from None
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise RigidintError(f"scene: {path} is not valid TOML: {e}") from None
+    top = {k: raw.pop(k) for k in list(raw) if k in TOP_LEVEL}
+    for k, v in top.items():
+        if not isinstance(v, str):
+            raise RigidintError(f"scene: {k} must be a string")
+    for k, v in raw.items():
+        if not isinstance(v, dict):
+            raise RigidintError(f"scene: unknown key {k!r} (tables: {', '.join(SCHEMA)})")
+    for item in overrides or []:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise RigidintError(f"--set: {item!r} must be table.key=value")
+        t, k = _split_key(key.strip())
+        raw.setdefault(t, {})[k] = parse_value(value.strip())
+    values = _validate(raw, p.resolve().parent)
+    return Scene(
+        values=values,
+        title=top.get("title", ""),
+        description=top.get("description", ""),
+        source=str(p.resolve()),
+    )
+
+
+def parse_value(text: str) -> Any:
+    """A --set value: a TOML value if it parses as one, else a bare string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def _validate(raw: dict[str, Any], base: Path) -> dict[str, dict[str, Any]]:
+    out: dict[str, dict[str, Any]] = {}
+    for t in raw:
+        if t not in SCHEMA:
+            raise RigidintError(f"scene: unknown table [{t}] (tables: {', '.join(SCHEMA)})")
+    for t, keys in SCHEMA.items():
+        given = raw.get(t, {})
+        for k in given:
+            if k not in keys:
+                raise RigidintError(
+                    f"scene: unknown key {t}.{k} (keys of [{t}]: {', '.join(keys)})"
+                )
+        table: dict[str, Any] = {}
+        for k, (types, default) in keys.items():
+            v = given.get(k, default)
+            table[k] = _check(f"{t}.{k}", v, types)
+        out[t] = table
+    _check_ranges(out, base)
+    return out
+
+
+def _check(name: str, v: Any, types: tuple[type, ...]) -> Any:
+    if isinstance(v, bool) and bool not in types:
+        raise RigidintError(f"{name}: expected {_names(types)}, got {v!r}")
+    if not isinstance(v, types):
+        raise RigidintError(f"{name}: expected {_names(types)}, got {v!r}")
+    if isinstance(v, float) and not math.isfinite(v):
+        raise RigidintError(f"{name}: must be a finite number, got {v}")
+    if isinstance(v, str) and str in types and any(t in types for t in _NUM):
+        if v != "auto":
+            raise RigidintError(f"{name}: expected a number or \"auto\", got {v!r}")
+    if isinstance(v, int) and not isinstance(v, bool) and float in types:
+        return float(v)
+    return v
+
+
+def _names(types: tuple[type, ...]) -> str:
+    names = {int: "an integer", float: "a number", str: "a string", bool: "true/false",
+             list: "a list"}
+    if float in types and int in types:
+        types = tuple(t for t in types if t is not int)
+    return " or ".join(names.get(t, t.__name__) for t in types)
+
+
+def _positive(name: str, v: float) -> None:
+    if not v > 0:
+        raise RigidintError(f"{name}: must be > 0, got {v}")
+
+
+def _check_ranges(v: dict[str, dict[str, Any]], base: Path) -> None:
+    s, m, p, r = v["specimen"], v["material"], v["particles"], v["run"]
+    if s["width"] != "auto":
+        _positive("specimen.width", s["width"])
+    _positive("specimen.height", s["height"])
+    _positive("specimen.thickness", s["thickness"])
+    for k in ("E", "G", "ft"):
+        _positive(f"material.{k}", m[k])
+    if not v["interfaces"]["beta"] > 1:
+        raise RigidintError(f"interfaces.beta: must be > 1, got {v['interfaces']['beta']}")
+    if v["notch"]["depth"] < 0:
+        raise RigidintError(f"notch.depth: must be >= 0, got {v['notch']['depth']}")
+    if s["width"] != "auto" and v["notch"]["depth"] >= s["width"]:
+        raise RigidintError(
+            f"notch.depth: {v['notch']['depth']} must be less than specimen.width {s['width']}"
+        )
+    ny = v["notch"]["y"]
+    if ny != "auto" and not 0 < ny < s["height"]:
+        raise RigidintError(f"notch.y: must be inside (0, height = {s['height']}), got {ny}")
+    if p["gradation"] not in ("paper1987", "fuller"):
+        raise RigidintError(
+            f"particles.gradation: {p['gradation']!r} is not a gradation; "
+            "use 'paper1987' or 'fuller'"
+        )
+    if p["seed"] < 0:
+        raise RigidintError(f"particles.seed: must be >= 0, got {p['seed']}")
+    gap = p["gap"]
+    if (len(gap) != 2 or not all(isinstance(g, _NUM) and not isinstance(g, bool) for g in gap)
+            or not 0 < gap[0] <= gap[1] < 0.5):
+        raise RigidintError(f"particles.gap: need [lo, hi] with 0 < lo <= hi < 0.5, got {gap}")
+    p["gap"] = [float(g) for g in gap]
+    for k in ("d_min", "d_max", "q", "aggregate_fraction"):
+        _positive(f"particles.{k}", p[k])
+    if p["d_min"] > p["d_max"]:
+        raise RigidintError(
+            f"particles.d_min: {p['d_min']} is larger than particles.d_max {p['d_max']}"
+        )
+    if p["file"]:
+        f = Path(p["file"])
+        p["file"] = str(f if f.is_absolute() else (base / f).resolve())
+    if r["max_events"] < 0:
+        raise RigidintError(f"run.max_events: must be >= 0 (0 = no limit), got {r['max_events']}")
+    for k in ("w_max", "w_max_over_peak", "stop_load_ratio"):
+        if r[k] < 0:
+            raise RigidintError(f"run.{k}: must be >= 0 (0 = off), got {r[k]}")
+    if r["stop_load_ratio"] >= 1:
+        raise RigidintError(f"run.stop_load_ratio: must be < 1, got {r['stop_load_ratio']}")
+    if r["engine"] not in ENGINES:
+        raise RigidintError(f"run.engine: {r['engine']!r} unknown (engines: {', '.join(ENGINES)})")
+
+
+#: engine names accepted by run.engine / --engine ("auto" = the fastest exact one)
+ENGINES = ("auto", "reference")
+
