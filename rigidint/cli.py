@@ -20,8 +20,8 @@ from . import __version__
 from .engine import Engine
 from .errors import RigidintError
 from .io import OutputDir, write_events, write_interfaces, write_json, write_particles
-from .pipeline import make_engine, make_packing, make_specimen
 from .network import build_network
+from .pipeline import make_engine, make_packing, make_specimen
 from .scene import ENGINES, Scene, load_scene
 
 
@@ -34,8 +34,14 @@ class _Parser(argparse.ArgumentParser):
 def _scene_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("scene", help="scene file (TOML)")
     p.add_argument("--particles", metavar="FILE.csv", help="particles from a CSV (x,y,r)")
-    p.add_argument("--set", dest="overrides", action="append", default=[],
-                   metavar="table.key=value", help="override a scene value (repeatable)")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="table.key=value",
+        help="override a scene value (repeatable)",
+    )
 
 
 def parser() -> argparse.ArgumentParser:
@@ -89,7 +95,9 @@ class Progress:
         ev = eng.history[-1] if eng.history else None
         text = f"  {len(eng.history)} events" + (
             f", w = {ev.w:.4g} in, P = {ev.P_after:.4g} lbf, peak {eng.peak[0]:.4g} lbf"
-            if ev else "")
+            if ev
+            else ""
+        )
         print("\r" + text.ljust(78), end="", file=sys.stderr, flush=True)
 
     def close(self) -> None:
@@ -125,8 +133,9 @@ def run_scene(scene: Scene, engine: str | None = None, progress: Progress | None
     return spec, eng, t, interrupted
 
 
-def summary(scene: Scene, spec, eng: Engine, timings: dict[str, float],
-            interrupted: bool = False) -> dict[str, Any]:
+def summary(
+    scene: Scene, spec, eng: Engine, timings: dict[str, float], interrupted: bool = False
+) -> dict[str, Any]:
     hist = eng.history
     left = sorted({p for ev in hist for p in ev.left})
     P_peak, w_peak = eng.peak
@@ -170,8 +179,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     scene = load(args)
     out = OutputDir(args.out)
     try:
-        spec, eng, timings, interrupted = run_scene(scene, args.engine,
-                                                    Progress(not args.quiet))
+        spec, eng, timings, interrupted = run_scene(scene, args.engine, Progress(not args.quiet))
         o = scene["output"]
         if o["particles"]:
             write_particles(out.path("particles.csv"), spec)
@@ -186,9 +194,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise
     out.commit()
     P, w = eng.peak
-    print(f"{len(eng.history)} events ({eng.stop_reason or 'interrupted'}), peak {P:.6g} lbf at "
-          f"w = {w:.6g} in, {spec.n_kept}/{spec.n_generated} particles, {spec.m} interfaces "
-          f"-> {args.out}")
+    print(
+        f"{len(eng.history)} events ({eng.stop_reason or 'interrupted'}), peak {P:.6g} lbf at "
+        f"w = {w:.6g} in, {spec.n_kept}/{spec.n_generated} particles, {spec.m} interfaces "
+        f"-> {args.out}"
+    )
     return 130 if interrupted else 0
 
 

@@ -40,8 +40,7 @@ class State:
 class Engine:
     """Stepping API over one specimen; ``history`` holds the events so far."""
 
-    def __init__(self, spec: Specimen, stop: StopRules | None = None,
-                 solver: Solver | None = None):
+    def __init__(self, spec: Specimen, stop: StopRules | None = None, solver: Solver | None = None):
         self.spec = spec
         self.stop = stop or StopRules()
         self.B = kinematic_matrix(spec)
@@ -92,8 +91,9 @@ class Engine:
 
     def _settle(self, candidates: np.ndarray) -> np.ndarray:
         """Remove particles that came loose; returns their ids."""
-        left = self.rigidity.loose(candidates, self.active, self.cracked, self.gone,
-                                   self.anchors.astype(float))
+        left = self.rigidity.loose(
+            candidates, self.active, self.cracked, self.gone, self.anchors.astype(float)
+        )
         all_left = [left]
         while len(left):
             self._remove(left)
@@ -104,8 +104,9 @@ class Engine:
                 self._remove(more)
                 all_left.append(more)
             nb = self._neighbors(np.concatenate([left, more]))
-            left = self.rigidity.loose(nb, self.active, self.cracked, self.gone,
-                                       self.anchors.astype(float))
+            left = self.rigidity.loose(
+                nb, self.active, self.cracked, self.gone, self.anchors.astype(float)
+            )
             all_left.append(left)
         return np.unique(np.concatenate(all_left)).astype(np.int64)
 
@@ -113,13 +114,13 @@ class Engine:
         r = self.rigidity
         if not len(ps):
             return np.zeros(0, np.int64)
-        es = np.concatenate([r.inc_e[r.inc_ptr[p]:r.inc_ptr[p + 1]] for p in ps])
+        es = np.concatenate([r.inc_e[r.inc_ptr[p] : r.inc_ptr[p + 1]] for p in ps])
         return np.unique(np.concatenate([self.spec.i[es], self.spec.j[es]]))
 
     def _remove(self, ps: np.ndarray) -> None:
         self.active[ps] = False
         r = self.rigidity
-        es = np.concatenate([r.inc_e[r.inc_ptr[p]:r.inc_ptr[p + 1]] for p in ps])
+        es = np.concatenate([r.inc_e[r.inc_ptr[p] : r.inc_ptr[p + 1]] for p in ps])
         es = es[~self.gone[es]]
         self.gone[es] = True
         self._pending = None  # the free set changed: start the linear algebra over
@@ -220,5 +221,15 @@ class Engine:
         P = float((self.Bt @ q)[3 * self.spec.top + 1].sum())
         Qn, Qt = q[0::2], q[1::2]
         ratio = np.where(cracked | gone, 0.0, Qn / self.spec.strength)
-        return State(event=k, w=w, P=P, cracked=cracked, gone=gone, active=active,
-                     u=(u * w).reshape(-1, 3), Qn=Qn, Qt=Qt, ratio=ratio)
+        return State(
+            event=k,
+            w=w,
+            P=P,
+            cracked=cracked,
+            gone=gone,
+            active=active,
+            u=(u * w).reshape(-1, 3),
+            Qn=Qn,
+            Qt=Qt,
+            ratio=ratio,
+        )

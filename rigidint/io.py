@@ -72,8 +72,13 @@ def read_particles(path: str | Path, width: float | None, height: float) -> Pack
                 f"particles.file: {path}: particles {a} and {b} overlap or touch; "
                 "every gap must be positive"
             )
-    return Packing(x=x.copy(), r=r.copy(), width=W, height=float(height),
-                   class_edges=np.array([2 * r.min(), 2 * r.max()]))
+    return Packing(
+        x=x.copy(),
+        r=r.copy(),
+        width=W,
+        height=float(height),
+        class_edges=np.array([2 * r.min(), 2 * r.max()]),
+    )
 
 
 def _fmt(v: float) -> str:
@@ -85,14 +90,26 @@ def write_particles(path: Path, spec: Specimen) -> None:
     with open(path, "w", newline="") as fh:
         fh.write("id,x,y,r,kept\n")
         for k in range(p.n):
-            fh.write(f"{k},{_fmt(p.x[k, 0])},{_fmt(p.x[k, 1])},{_fmt(p.r[k])},"
-                     f"{int(spec.kept[k])}\n")
+            fh.write(
+                f"{k},{_fmt(p.x[k, 0])},{_fmt(p.x[k, 1])},{_fmt(p.r[k])},{int(spec.kept[k])}\n"
+            )
 
 
 def write_interfaces(path: Path, spec: Specimen) -> None:
     net, nid = spec.network, spec.network_id
-    cols = [spec.i, spec.j, net.c[nid, 0], net.c[nid, 1], net.n[nid, 0], net.n[nid, 1],
-            net.A[nid], net.h[nid], spec.kn, spec.kt, spec.strength]
+    cols = [
+        spec.i,
+        spec.j,
+        net.c[nid, 0],
+        net.c[nid, 1],
+        net.n[nid, 0],
+        net.n[nid, 1],
+        net.A[nid],
+        net.h[nid],
+        spec.kn,
+        spec.kt,
+        spec.strength,
+    ]
     with open(path, "w", newline="") as fh:
         fh.write("id,i,j,cx,cy,nx,ny,A,h,kn,kt,R\n")
         for e in range(spec.m):

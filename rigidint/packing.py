@@ -77,7 +77,9 @@ def pack(
     if width is not None and not (math.isfinite(width) and width > 0):
         raise RigidintError(f"specimen.width: must be > 0, got {width}")
     if width is None and gradation.kind == "fuller":
-        raise RigidintError("specimen.width: 'auto' needs a gradation with fixed counts (paper1987)")
+        raise RigidintError(
+            "specimen.width: 'auto' needs a gradation with fixed counts (paper1987)"
+        )
     rng = np.random.default_rng(seed)
     radii = gradation.radii(rng, (width or 0.0) * height)
     if len(radii) == 0:

@@ -27,8 +27,17 @@ def packing_key(scene: Scene) -> tuple:
     s, p = scene["specimen"], scene["particles"]
     if p["file"]:
         return ("file", p["file"], s["width"], s["height"])
-    return (s["width"], s["height"], p["gradation"], p["seed"], p["d_min"], p["d_max"], p["q"],
-            p["aggregate_fraction"], tuple(p["gap"]))
+    return (
+        s["width"],
+        s["height"],
+        p["gradation"],
+        p["seed"],
+        p["d_min"],
+        p["d_max"],
+        p["q"],
+        p["aggregate_fraction"],
+        tuple(p["gap"]),
+    )
 
 
 def make_packing(scene: Scene) -> Packing:
@@ -43,8 +52,9 @@ def make_packing(scene: Scene) -> Packing:
 def make_specimen(scene: Scene, packing: Packing, network: Network) -> Specimen:
     n, m = scene["notch"], scene["material"]
     notch = Notch(n["depth"], None if n["y"] == "auto" else n["y"])
-    return build_specimen(packing, network, Material(m["E"], m["G"], m["ft"]), notch,
-                          scene["specimen"]["thickness"])
+    return build_specimen(
+        packing, network, Material(m["E"], m["G"], m["ft"]), notch, scene["specimen"]["thickness"]
+    )
 
 
 def stop_rules(scene: Scene) -> StopRules:
@@ -99,8 +109,11 @@ class Pipeline:
             self._network, self._specimen = build_network(self._packing, nk), None
             keys["network"] = nk
             self.runs["network"] += 1
-        sk = (tuple(scene["notch"].values()), tuple(scene["material"].values()),
-              scene["specimen"]["thickness"])
+        sk = (
+            tuple(scene["notch"].values()),
+            tuple(scene["material"].values()),
+            scene["specimen"]["thickness"],
+        )
         if self._specimen is None or keys.get("specimen") != sk:
             self._specimen = make_specimen(scene, self._packing, self._network)
             keys["specimen"] = sk

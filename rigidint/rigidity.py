@@ -49,8 +49,14 @@ class Rigidity:
         bc[spec.anchor, 0, 0] = 1.0
         self.bc = bc
 
-    def loose(self, candidates: np.ndarray, active: np.ndarray, cracked: np.ndarray,
-              gone: np.ndarray, extra_bc: np.ndarray | None = None) -> np.ndarray:
+    def loose(
+        self,
+        candidates: np.ndarray,
+        active: np.ndarray,
+        cracked: np.ndarray,
+        gone: np.ndarray,
+        extra_bc: np.ndarray | None = None,
+    ) -> np.ndarray:
         """Particles among ``candidates`` (and, in cascade, their neighbors) that come loose.
 
         active (N,) bool, cracked (m,) bool, gone (m,) bool. Returns sorted particle ids; does not
@@ -71,7 +77,7 @@ class Rigidity:
                 break
             out.extend(bad.tolist())
             active[bad] = False
-            es = np.concatenate([self.inc_e[self.inc_ptr[p]:self.inc_ptr[p + 1]] for p in bad])
+            es = np.concatenate([self.inc_e[self.inc_ptr[p] : self.inc_ptr[p + 1]] for p in bad])
             es = es[~gone[es]]
             gone[es] = True
             nb = np.concatenate([self.spec.i[es], self.spec.j[es]])
@@ -81,16 +87,21 @@ class Rigidity:
     def _gram(self, ps: np.ndarray, cracked, gone, extra_bc) -> np.ndarray:
         lo, hi = self.inc_ptr[ps], self.inc_ptr[ps + 1]
         cnt = hi - lo
-        sel = np.concatenate([np.arange(a, b) for a, b in zip(lo, hi, strict=True)]) if len(ps) else \
-            np.zeros(0, np.int64)
+        sel = (
+            np.concatenate([np.arange(a, b) for a, b in zip(lo, hi, strict=True)])
+            if len(ps)
+            else np.zeros(0, np.int64)
+        )
         which = np.repeat(np.arange(len(ps)), cnt)
         e = self.inc_e[sel]
         live = ~gone[e]
         wn = (live & ~cracked[e]).astype(float)
         wt = live.astype(float)
         rn, rt = self.row_n[sel], self.row_t[sel]
-        contrib = (wn[:, None, None] * rn[:, :, None] * rn[:, None, :]
-                   + wt[:, None, None] * rt[:, :, None] * rt[:, None, :])
+        contrib = (
+            wn[:, None, None] * rn[:, :, None] * rn[:, None, :]
+            + wt[:, None, None] * rt[:, :, None] * rt[:, None, :]
+        )
         gram = self.bc[ps].copy()
         if extra_bc is not None:
             gram[:, 0, 0] += extra_bc[ps]

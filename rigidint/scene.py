@@ -92,9 +92,7 @@ def _split_key(dotted: str) -> tuple[str, str]:
     if t not in SCHEMA:
         raise RigidintError(f"scene: unknown table [{t}] (tables: {', '.join(SCHEMA)})")
     if key not in SCHEMA[t]:
-        raise RigidintError(
-            f"scene: unknown key {t}.{key} (keys of [{t}]: {', '.join(SCHEMA[t])})"
-        )
+        raise RigidintError(f"scene: unknown key {t}.{key} (keys of [{t}]: {', '.join(SCHEMA[t])})")
     return t, key
 
 
@@ -173,15 +171,20 @@ def _check(name: str, v: Any, types: tuple[type, ...]) -> Any:
         raise RigidintError(f"{name}: must be a finite number, got {v}")
     if isinstance(v, str) and str in types and any(t in types for t in _NUM):
         if v != "auto":
-            raise RigidintError(f"{name}: expected a number or \"auto\", got {v!r}")
+            raise RigidintError(f'{name}: expected a number or "auto", got {v!r}')
     if isinstance(v, int) and not isinstance(v, bool) and float in types:
         return float(v)
     return v
 
 
 def _names(types: tuple[type, ...]) -> str:
-    names = {int: "an integer", float: "a number", str: "a string", bool: "true/false",
-             list: "a list"}
+    names = {
+        int: "an integer",
+        float: "a number",
+        str: "a string",
+        bool: "true/false",
+        list: "a list",
+    }
     if float in types and int in types:
         types = tuple(t for t in types if t is not int)
     return " or ".join(names.get(t, t.__name__) for t in types)
@@ -219,8 +222,11 @@ def _check_ranges(v: dict[str, dict[str, Any]], base: Path) -> None:
     if p["seed"] < 0:
         raise RigidintError(f"particles.seed: must be >= 0, got {p['seed']}")
     gap = p["gap"]
-    if (len(gap) != 2 or not all(isinstance(g, _NUM) and not isinstance(g, bool) for g in gap)
-            or not 0 < gap[0] <= gap[1] < 0.5):
+    if (
+        len(gap) != 2
+        or not all(isinstance(g, _NUM) and not isinstance(g, bool) for g in gap)
+        or not 0 < gap[0] <= gap[1] < 0.5
+    ):
         raise RigidintError(f"particles.gap: need [lo, hi] with 0 < lo <= hi < 0.5, got {gap}")
     p["gap"] = [float(g) for g in gap]
     for k in ("d_min", "d_max", "q", "aggregate_fraction"):
@@ -245,4 +251,3 @@ def _check_ranges(v: dict[str, dict[str, Any]], base: Path) -> None:
 
 #: engine names accepted by run.engine / --engine ("auto" = the fastest exact one)
 ENGINES = ("auto", "reference")
-

@@ -38,8 +38,17 @@ def build_interfaces(x, y, r, *, beta, E, G, ft, thickness):
     A = 2 * np.sqrt(R[ii] ** 2 - ai**2)
     h = d - r[ii] - r[jj]
     return {
-        "i": ii, "j": jj, "nx": nx, "ny": ny, "ai": ai, "aj": aj, "A": A, "h": h,
-        "kn": E * A * thickness / h, "kt": G * A * thickness / h, "Rv": A * thickness * ft,
+        "i": ii,
+        "j": jj,
+        "nx": nx,
+        "ny": ny,
+        "ai": ai,
+        "aj": aj,
+        "A": A,
+        "h": h,
+        "kn": E * A * thickness / h,
+        "kt": G * A * thickness / h,
+        "Rv": A * thickness * ft,
     }
 
 
@@ -145,10 +154,17 @@ def run_events(geom, n_particles, *, fix_ux, bottom, top, max_events, fix_w=None
     """
     if fix_w is None:
         fix_w = np.zeros(n_particles, dtype=bool)
-    fixed = np.concatenate([3 * np.flatnonzero(fix_ux), 3 * np.flatnonzero(fix_w) + 2,
-                            3 * np.flatnonzero(bottom) + 1, 3 * np.flatnonzero(top) + 1])
-    values = np.concatenate([np.zeros(fix_ux.sum() + fix_w.sum() + bottom.sum()),
-                             np.ones(top.sum())])
+    fixed = np.concatenate(
+        [
+            3 * np.flatnonzero(fix_ux),
+            3 * np.flatnonzero(fix_w) + 2,
+            3 * np.flatnonzero(bottom) + 1,
+            3 * np.flatnonzero(top) + 1,
+        ]
+    )
+    values = np.concatenate(
+        [np.zeros(fix_ux.sum() + fix_w.sum() + bottom.sum()), np.ones(top.sum())]
+    )
     top_uy = 3 * np.flatnonzero(top) + 1
     fix_uy = bottom | top
 
@@ -179,18 +195,35 @@ def run_events(geom, n_particles, *, fix_ux, bottom, top, max_events, fix_w=None
         new = tension & (sv >= Y * (1 - TIE_REL))
         cracked = cracked | new
         current = state(cracked)
-        events.append({
-            "w": wc, "P_peak": Pbar * wc,
-            "P_after": None if current is None else current[1] * wc,
-            "cracked_idx": np.flatnonzero(new),
-        })
+        events.append(
+            {
+                "w": wc,
+                "P_peak": Pbar * wc,
+                "P_after": None if current is None else current[1] * wc,
+                "cracked_idx": np.flatnonzero(new),
+            }
+        )
         if current is None:
             return events, "loose"
     return events, "max_events"
 
 
-def run_model(x, y, r, *, width, height, thickness=1.0, E, G, ft, beta, notch_depth,
-              notch_y=None, max_events=50) -> dict:
+def run_model(
+    x,
+    y,
+    r,
+    *,
+    width,
+    height,
+    thickness=1.0,
+    E,
+    G,
+    ft,
+    beta,
+    notch_depth,
+    notch_y=None,
+    max_events=50,
+) -> dict:
     x, y, r = (np.asarray(v, dtype=float) for v in (x, y, r))
     N = len(x)
     R = beta * r
@@ -229,17 +262,32 @@ def run_model(x, y, r, *, width, height, thickness=1.0, E, G, ft, beta, notch_de
     local[kept] = np.arange(len(kept))
     lgeom = dict(geom, i=local[geom["i"]], j=local[geom["j"]])
     fix_ux = kept == anchor
-    events, stopped = run_events(lgeom, len(kept), fix_ux=fix_ux, bottom=is_bottom[kept],
-                                 top=is_top[kept], max_events=max_events)
+    events, stopped = run_events(
+        lgeom,
+        len(kept),
+        fix_ux=fix_ux,
+        bottom=is_bottom[kept],
+        top=is_top[kept],
+        max_events=max_events,
+    )
     pairs = [(int(a), int(b)) for a, b in zip(geom["i"], geom["j"], strict=True)]
     return {
         "interfaces": pairs,
-        "A": geom["A"].tolist(), "h": geom["h"].tolist(), "kn": geom["kn"].tolist(),
-        "kt": geom["kt"].tolist(), "R": geom["Rv"].tolist(),
+        "A": geom["A"].tolist(),
+        "h": geom["h"].tolist(),
+        "kn": geom["kn"].tolist(),
+        "kt": geom["kt"].tolist(),
+        "R": geom["Rv"].tolist(),
         "kept": [int(k) for k in kept],
-        "events": [{"w": float(ev["w"]), "P_peak": float(ev["P_peak"]),
-                    "P_after": None if ev["P_after"] is None else float(ev["P_after"]),
-                    "cracked": sorted(pairs[e] for e in ev["cracked_idx"])} for ev in events],
+        "events": [
+            {
+                "w": float(ev["w"]),
+                "P_peak": float(ev["P_peak"]),
+                "P_after": None if ev["P_after"] is None else float(ev["P_after"]),
+                "cracked": sorted(pairs[e] for e in ev["cracked_idx"]),
+            }
+            for ev in events
+        ],
         "stopped_because": stopped,
     }
 
@@ -261,9 +309,21 @@ def main(argv=None):
     with open(a.particles, newline="") as f:
         rows = list(csv.DictReader(f))
     x, y, r = (np.array([float(row[k]) for row in rows]) for k in ("x", "y", "r"))
-    out = run_model(x, y, r, width=a.width, height=a.height, thickness=a.thickness, E=a.E,
-                    G=a.G, ft=a.ft, beta=a.beta, notch_depth=a.notch_depth, notch_y=a.notch_y,
-                    max_events=a.max_events)
+    out = run_model(
+        x,
+        y,
+        r,
+        width=a.width,
+        height=a.height,
+        thickness=a.thickness,
+        E=a.E,
+        G=a.G,
+        ft=a.ft,
+        beta=a.beta,
+        notch_depth=a.notch_depth,
+        notch_y=a.notch_y,
+        max_events=a.max_events,
+    )
     print(json.dumps(out))
 
 
