@@ -1,9 +1,11 @@
 """Which particles lose their last load path, decided from the crack state (never the solver).
 
 A particle is loose when its intact constraint rows (2 per uncracked interface, 1 per cracked one,
-1 per prescribed displacement) no longer fix its 3 DOFs: the rank of those rows is below 3. A loose
-particle carries no force: it leaves the system with its interfaces, which may loosen its
-neighbors in turn. A cluster cut off from the supports (no path through interfaces to both a
+1 per prescribed displacement) no longer fix its 3 DOFs (rank below 3) and are independent (rank
+equal to their count): then its equilibrium forces every one of those rows to carry zero force, so
+it leaves the system with its interfaces, which may loosen its neighbors in turn. Dependent rows
+of rank below 3 (e.g. the top disc of a straight vertical chain) form a mechanism that can still
+carry load: such a particle stays, and the solver takes the mechanism mode out (linalg.py). A cluster cut off from the supports (no path through interfaces to both a
 bottom and a top particle) carries no force either and leaves. A cluster that still spans bottom
 and top but lost the anchor keeps its load but can slide sideways: it gets an anchor of its own.
 """
@@ -70,9 +72,10 @@ class Rigidity:
             todo = todo[active[todo]]
             if not len(todo):
                 break
-            gram = self._gram(todo, cracked, gone, extra_bc)
+            gram, rows = self._gram(todo, cracked, gone, extra_bc)
             lam = np.linalg.eigvalsh(gram)
-            bad = todo[lam[:, 0] <= RANK_TOL * np.maximum(lam[:, 2], 1e-300)]
+            rank = np.sum(lam > RANK_TOL * np.maximum(lam[:, 2:], 1e-300), axis=1)
+            bad = todo[(rank < 3) & (rank == rows)]
             if not len(bad):
                 break
             out.extend(bad.tolist())
@@ -106,7 +109,11 @@ class Rigidity:
         if extra_bc is not None:
             gram[:, 0, 0] += extra_bc[ps]
         np.add.at(gram, which, contrib)
-        return gram
+        rows = np.rint(np.trace(self.bc[ps], axis1=1, axis2=2)).astype(np.int64)
+        rows += np.bincount(which, weights=wn + wt, minlength=len(ps)).astype(np.int64)
+        if extra_bc is not None:
+            rows += np.rint(extra_bc[ps]).astype(np.int64) * (self.bc[ps, 0, 0] == 0)
+        return gram, rows
 
 
 def components(spec: Specimen, active: np.ndarray, gone: np.ndarray) -> np.ndarray:

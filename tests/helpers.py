@@ -1,0 +1,59 @@
+"""Small specimens built in code, for tests with exact answers."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rigidint.network import build_network
+from rigidint.packing import Packing
+from rigidint.specimen import Material, Notch, Specimen, build_specimen
+
+
+def triangular_lattice(nx: int, ny: int, spacing: float = 1.0, radius: float = 0.45):
+    """Discs on a triangular lattice (rows along x), fitted into a box."""
+    pts = []
+    for row in range(ny):
+        for col in range(nx):
+            pts.append((col * spacing + (row % 2) * spacing / 2, row * spacing * np.sqrt(3) / 2))
+    x = np.array(pts) + radius * 1.02
+    r = np.full(len(x), radius)
+    width = x[:, 0].max() + radius * 1.02
+    height = x[:, 1].max() + radius * 1.02
+    return Packing(
+        x=x,
+        r=r,
+        width=float(width),
+        height=float(height),
+        class_edges=np.array([2 * radius, 2 * radius]),
+    )
+
+
+def lattice_specimen(nx=8, ny=9, beta=1.2, notch=0.0, material=Material()) -> Specimen:
+    p = triangular_lattice(nx, ny)
+    return build_specimen(p, build_network(p, beta), material, Notch(notch))
+
+
+def unpruned_specimen(packing: Packing, beta: float, material=Material()) -> Specimen:
+    """A Specimen over every interface and particle, bypassing pruning (for chains)."""
+    net = build_network(packing, beta)
+    R = beta * packing.r
+    y = packing.x[:, 1]
+    bottom = np.flatnonzero(y - R < 0)
+    top = np.flatnonzero(y + R > packing.height)
+    A = net.A
+    return Specimen(
+        packing=packing,
+        network=net,
+        material=material,
+        notch=Notch(0.0),
+        thickness=1.0,
+        cut=np.zeros(net.m, bool),
+        kept=np.ones(packing.n, bool),
+        network_id=np.arange(net.m),
+        kn=material.E * A / net.h,
+        kt=material.G * A / net.h,
+        strength=material.ft * A,
+        bottom=bottom,
+        top=top,
+        anchor=int(bottom[0]),
+    )
