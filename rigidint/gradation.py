@@ -35,7 +35,8 @@ class Gradation:
     def __post_init__(self) -> None:
         if self.kind not in ("paper1987", "fuller"):
             raise RigidintError(
-                f"particles.gradation: {self.kind!r} is not a gradation; use 'paper1987' or 'fuller'"
+                f"particles.gradation: {self.kind!r} is not a gradation; "
+                "use 'paper1987' or 'fuller'"
             )
         if self.kind == "fuller":
             if not (np.isfinite(self.d_min) and self.d_min > 0):
