@@ -22,7 +22,8 @@ from .errors import RigidintError
 from .io import OutputDir, write_events, write_interfaces, write_json, write_particles
 from .network import build_network
 from .pipeline import make_engine, make_packing, make_specimen
-from .scene import ENGINES, Scene, load_scene
+from .scene import Scene, load_scene
+from .solvers import ENGINES
 
 
 class _Parser(argparse.ArgumentParser):
@@ -51,7 +52,7 @@ def parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run a scene event by event and write its outputs")
     _scene_args(run)
     run.add_argument("--out", default="out", help="output folder (default: out)")
-    run.add_argument("--engine", choices=ENGINES, help="linear algebra engine")
+    run.add_argument("--engine", choices=list(ENGINES), help="linear algebra engine")
     run.add_argument("--quiet", action="store_true", help="no progress line")
     for name, module in _PLUGINS.items():
         try:

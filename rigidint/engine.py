@@ -16,9 +16,13 @@ from .assembly import kinematic_matrix, row_stiffness
 from .events import Event, StopRules
 from .linalg import ReferenceSolver, Solver
 from .rigidity import Rigidity, split_clusters
+from .solvers import make_solver
 from .specimen import Specimen
 
 TIE_TOL = 1e-9
+#: the specimen has separated when its secant stiffness P/w falls below this fraction of the
+#: initial one: what is left is rounding noise, not a load path
+SEPARATED = 1e-7
 
 
 @dataclass(frozen=True)
@@ -40,15 +44,24 @@ class State:
 class Engine:
     """Stepping API over one specimen; ``history`` holds the events so far."""
 
-    def __init__(self, spec: Specimen, stop: StopRules | None = None, solver: Solver | None = None):
+    def __init__(
+        self,
+        spec: Specimen,
+        stop: StopRules | None = None,
+        engine: str = "auto",
+        batch_tol: float = 0.0,
+    ):
         self.spec = spec
         self.stop = stop or StopRules()
+        # ties crack together; batch_tol > 0 is an approximate mode: every interface within
+        # batch_tol of the maximum ratio cracks in the same event (fewer solves)
+        self.tie_tol = max(TIE_TOL, batch_tol)
         self.B = kinematic_matrix(spec)
         self.Bt = self.B.T.tocsr()
         N, m = spec.packing.n, spec.m
         self.u0 = np.zeros(3 * N)
         self.u0[3 * spec.top + 1] = 1.0
-        self.solver = solver or ReferenceSolver(self.B, self.u0)
+        self.solver: Solver = make_solver(engine, self.B, self.u0)
         self.rigidity = Rigidity(spec)
         self.crack_energy = spec.strength**2 / (2 * spec.kn)
         self.history: list[Event] = []
@@ -67,6 +80,7 @@ class Engine:
         self._pending: np.ndarray | None = None  # rows changed since the last solve
         self._settle(np.flatnonzero(spec.kept))
         self._unit = self._solve()
+        self._P0 = self._unit[3]  # lbf/in: initial secant stiffness
 
     # -- the state ---------------------------------------------------------------------------
     def _free(self) -> np.ndarray:
@@ -134,6 +148,8 @@ class Engine:
         if st.max_events is not None and len(self.history) >= st.max_events:
             return self._finish("max_events")
         u, Qn, _, P = self._unit
+        if P <= SEPARATED * self._P0:
+            return self._finish("separated")
         s = np.where(self.cracked | self.gone, -np.inf, Qn / self.spec.strength)
         Y = float(s.max()) if len(s) else -np.inf
         if not Y > 0:
@@ -141,7 +157,7 @@ class Engine:
         w_c = 1.0 / Y
         if w_c > st.w_limit(self._peak[1]):
             return self._finish("w_max")
-        crack = np.flatnonzero(s >= Y * (1 - TIE_TOL))
+        crack = np.flatnonzero(s >= Y * (1 - self.tie_tol))
         P_peak = P * w_c
         self.cracked[crack] = True
         self._W_f += float(self.crack_energy[crack].sum())

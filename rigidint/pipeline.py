@@ -16,7 +16,6 @@ from .engine import Engine
 from .events import StopRules
 from .gradation import Gradation
 from .io import read_particles
-from .linalg import ReferenceSolver
 from .network import Network, build_network
 from .packing import Packing, pack
 from .scene import Scene
@@ -67,19 +66,9 @@ def stop_rules(scene: Scene) -> StopRules:
     )
 
 
-def make_solver(name: str, engine_B, u0):
-    """The linear algebra for an engine name ("auto": the fastest exact one available)."""
-    if name in ("auto", "reference"):
-        return ReferenceSolver(engine_B, u0)
-    raise ValueError(name)
-
-
 def make_engine(scene: Scene, spec: Specimen, engine: str | None = None) -> Engine:
-    name = engine or scene["run"]["engine"]
-    eng = Engine(spec, stop_rules(scene), solver=None)
-    if name not in ("auto", "reference"):
-        eng.solver = make_solver(name, eng.B, eng.u0)
-    return eng
+    r = scene["run"]
+    return Engine(spec, stop_rules(scene), engine or r["engine"], batch_tol=r["batch_tol"])
 
 
 @dataclass

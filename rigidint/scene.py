@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import RigidintError
+from .solvers import ENGINES
 
 _NUM = (int, float)
 
@@ -43,6 +44,7 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], Any]]] = {
         "w_max_over_peak": (_NUM, 0.0),
         "stop_load_ratio": (_NUM, 0.0),
         "engine": ((str,), "auto"),
+        "batch_tol": (_NUM, 0.0),
     },
     "output": {
         "particles": ((bool,), True),
@@ -245,9 +247,7 @@ def _check_ranges(v: dict[str, dict[str, Any]], base: Path) -> None:
             raise RigidintError(f"run.{k}: must be >= 0 (0 = off), got {r[k]}")
     if r["stop_load_ratio"] >= 1:
         raise RigidintError(f"run.stop_load_ratio: must be < 1, got {r['stop_load_ratio']}")
+    if not 0 <= r["batch_tol"] < 0.5:
+        raise RigidintError(f"run.batch_tol: must be in [0, 0.5) (0 = exact), got {r['batch_tol']}")
     if r["engine"] not in ENGINES:
         raise RigidintError(f"run.engine: {r['engine']!r} unknown (engines: {', '.join(ENGINES)})")
-
-
-#: engine names accepted by run.engine / --engine ("auto" = the fastest exact one)
-ENGINES = ("auto", "reference")

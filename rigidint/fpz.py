@@ -1,0 +1,235 @@
+"""The fracture process zone: how wide the band of cracked interfaces is (paper Fig. 8).
+
+Definition (used by the report and the docs):
+
+1. The **mean crack path** is the least-squares line through the centers ``c`` of the cracked
+   interfaces, fitted as the offset across the crack against the position along it:
+   ``y = a + b x`` for a crack that runs along x (the tension specimens, load along y).
+2. Each cracked interface has its **offset**: its signed distance from that line, measured
+   perpendicular to the line.
+3. The **width** is the shortest interval of offsets that holds ``fraction`` (default 90 %) of the
+   cracked interfaces, i.e. ``ceil(0.9 n)`` of them, in inches and in units of ``d_max`` (the
+   largest aggregate size). The 10 % left out are the isolated cracks far from the band.
+
+The paper reports about 3 d_max at its instant 5 (w about 6x the displacement at peak load).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import maximum_flow
+
+from .engine import Engine
+from .gradation import Gradation
+from .instants import Instant, pick_instants
+from .pipeline import build, make_engine
+from .scene import Scene
+from .specimen import Specimen
+
+FRACTION = 0.9
+MIN_CRACKS = 10  # fewer cracked interfaces: no meaningful mean path, no width (NaN)
+
+
+@dataclass(frozen=True)
+class ProcessZone:
+    """The band of cracked interfaces at one instant; NaN fields when there are too few cracks."""
+
+    n: int  # cracked interfaces measured
+    width: float  # in: shortest offset interval holding ``fraction`` of them
+    d_max: float  # in: largest aggregate size (the unit of ``width_dmax``)
+    fraction: float
+    point: np.ndarray  # (2,) in: a point of the mean crack path
+    direction: np.ndarray  # (2,) unit vector along the mean crack path
+    band: tuple[float, float]  # in: signed offsets of the band's two edges from the line
+
+    @property
+    def width_dmax(self) -> float:
+        return self.width / self.d_max
+
+    def edges(self, s0: float, s1: float) -> np.ndarray:
+        """(2, 2, 2): the band's two edge lines, from along-coordinate s0 to s1 (for drawing)."""
+        nrm = np.array([-self.direction[1], self.direction[0]])
+        out = []
+        for off in self.band:
+            a = self.point + s0 * self.direction + off * nrm
+            b = self.point + s1 * self.direction + off * nrm
+            out.append([a, b])
+        return np.array(out)
+
+
+def process_zone(
+    centers: np.ndarray,
+    d_max: float,
+    along: tuple[float, float] = (1.0, 0.0),
+    fraction: float = FRACTION,
+) -> ProcessZone:
+    """Width of the band around the mean crack path that holds ``fraction`` of ``centers``.
+
+    centers: (n, 2) in, the cracked interfaces' centers. along: the direction the crack runs in
+    (the fit is offset-across against position-along, so a crack along x needs no rotation).
+    """
+    c = np.asarray(centers, float).reshape(-1, 2)
+    n = len(c)
+    e = np.asarray(along, float)
+    e = e / np.hypot(*e)
+    perp = np.array([-e[1], e[0]])
+    if n < MIN_CRACKS:
+        nan = np.full(2, np.nan)
+        return ProcessZone(n, math.nan, d_max, fraction, nan, nan, (math.nan, math.nan))
+    s, q = c @ e, c @ perp  # along and across
+    if np.ptp(s) > 0:
+        slope, icpt = np.polyfit(s, q, 1)
+    else:  # all centers on one line across the crack: the path is the line q = mean
+        slope, icpt = 0.0, float(q.mean())
+    direction = e + slope * perp
+    direction /= np.hypot(*direction)
+    point = icpt * perp
+    nrm = np.array([-direction[1], direction[0]])
+    off = np.sort((c - point) @ nrm)
+    k = max(1, math.ceil(fraction * n - 1e-9))
+    spans = off[k - 1 :] - off[: n - k + 1]
+    lo = int(np.argmin(spans))
+    return ProcessZone(
+        n=n,
+        width=float(spans[lo]),
+        d_max=float(d_max),
+        fraction=fraction,
+        point=point,
+        direction=direction,
+        band=(float(off[lo]), float(off[lo + k - 1])),
+    )
+
+
+def cracked_centers(spec: Specimen, cracked: np.ndarray) -> np.ndarray:
+    """(n, 2) in: centers of the interfaces flagged in ``cracked`` (an (m,) bool mask)."""
+    return spec.network.c[spec.network_id[np.flatnonzero(cracked)]]
+
+
+def cracks_to_separate(spec: Specimen, cracked: np.ndarray, gone: np.ndarray) -> int:
+    """The fewest intact interfaces whose cracking would split the top from the bottom.
+
+    A minimum cut (max-flow, one unit per intact interface) between the bottom and the top
+    particles: 0 means a continuous crack already separates the specimen; a positive number means
+    the cracks have not joined into one, however many there are.
+    """
+    N = spec.packing.n
+    ok = ~(cracked | gone)
+    i, j = spec.i[ok], spec.j[ok]
+    src, snk = N, N + 1
+    big = len(i) + 1
+    rows = np.concatenate([i, j, np.full(len(spec.bottom), src), spec.top])
+    cols = np.concatenate([j, i, spec.bottom, np.full(len(spec.top), snk)])
+    cap = np.concatenate(
+        [np.ones(2 * len(i)), np.full(len(spec.bottom), big), np.full(len(spec.top), big)]
+    ).astype(np.int32)
+    both = np.intersect1d(spec.bottom, spec.top)
+    if len(both):
+        return big  # a particle touches both edges: no cut exists (the specimen rejects this)
+    g = csr_matrix((cap, (rows, cols)), shape=(N + 2, N + 2))
+    g.sum_duplicates()
+    return int(maximum_flow(g, src, snk).flow_value)
+
+
+# -- over a run and over seeds ---------------------------------------------------------------
+
+
+def largest_diameter(scene: Scene, spec: Specimen) -> float:
+    """d_max (in): the gradation's nominal largest size, or the largest disc of a particle file."""
+    p = scene["particles"]
+    if p["file"]:
+        return float(2 * spec.packing.r[spec.kept].max())
+    g = Gradation(p["gradation"], p["d_min"], p["d_max"], p["q"], p["aggregate_fraction"])
+    return float(g.largest_diameter)
+
+
+@dataclass(frozen=True)
+class InstantZone:
+    """An instant of a run with its state summary and process zone."""
+
+    instant: Instant
+    cracked: int  # interfaces cracked so far (in this state)
+    zone: ProcessZone
+    to_separate: int  # cracks_to_separate of this state
+
+
+def run_instants(spec: Specimen, eng: Engine, d_max: float) -> list[InstantZone]:
+    """Process zone and separation margin at the five instants of a finished run."""
+    out = []
+    for ins in pick_instants(eng.history):
+        cracked, gone, _ = eng.masks_at(ins.event, before=ins.before)
+        out.append(
+            InstantZone(
+                instant=ins,
+                cracked=int(cracked.sum()),
+                zone=process_zone(cracked_centers(spec, cracked), d_max),
+                to_separate=cracks_to_separate(spec, cracked, gone),
+            )
+        )
+    return out
+
+
+@dataclass(frozen=True)
+class SeedStudy:
+    """Process-zone widths over packings that differ only in their seed."""
+
+    seeds: tuple[int, ...]
+    width_dmax: np.ndarray  # (n_seeds, 5): width / d_max at instants 1..5 (NaN: too few cracks)
+    P_peak: np.ndarray  # (n_seeds,) lbf
+    P_final_ratio: np.ndarray  # (n_seeds,): P at instant 5 / P_max
+    to_separate: np.ndarray  # (n_seeds,) int: cracks_to_separate at instant 5
+    events: np.ndarray  # (n_seeds,) int
+    final_by_fraction: dict[float, np.ndarray]  # band fraction -> (n_seeds,) width / d_max at 5
+
+    def mean(self) -> np.ndarray:
+        """(5,) mean width / d_max per instant."""
+        return np.nanmean(self.width_dmax, axis=0)
+
+    def std(self) -> np.ndarray:
+        """(5,) sample standard deviation (ddof = 1) of width / d_max per instant."""
+        if len(self.seeds) < 2:
+            return np.full(5, np.nan)
+        return np.nanstd(self.width_dmax, axis=0, ddof=1)
+
+
+def seed_study(
+    scene: Scene, seeds: Sequence[int], fractions: Sequence[float] = (0.5, 0.8, 0.9)
+) -> SeedStudy:
+    """Run ``scene`` once per seed (particles.seed) and measure the process zone at each instant.
+
+    ``fractions``: band fractions at which the instant-5 width is also measured.
+    """
+    widths, peaks, finals, seps, nev = [], [], [], [], []
+    by_frac: dict[float, list[float]] = {float(f): [] for f in fractions}
+    for s in seeds:
+        sc = scene.with_values(**{"particles.seed": int(s)})
+        spec = build(sc)
+        eng = make_engine(sc, spec)
+        for _ in eng.run():
+            pass
+        d_max = largest_diameter(sc, spec)
+        zs = run_instants(spec, eng, d_max)
+        if zs:
+            ins = zs[-1].instant
+            c = cracked_centers(spec, eng.masks_at(ins.event, ins.before)[0])
+        for f in by_frac:
+            by_frac[f].append(process_zone(c, d_max, fraction=f).width_dmax if zs else math.nan)
+        row = [z.zone.width_dmax for z in zs] + [math.nan] * (5 - len(zs))
+        widths.append(row)
+        peaks.append(eng.peak[0])
+        finals.append(zs[-1].instant.P / eng.peak[0] if zs else math.nan)
+        seps.append(zs[-1].to_separate if zs else -1)
+        nev.append(len(eng.history))
+    return SeedStudy(
+        seeds=tuple(int(s) for s in seeds),
+        width_dmax=np.array(widths, float).reshape(-1, 5),
+        P_peak=np.array(peaks),
+        P_final_ratio=np.array(finals),
+        to_separate=np.array(seps, int),
+        events=np.array(nev, int),
+        final_by_fraction={f: np.array(v) for f, v in by_frac.items()},
+    )

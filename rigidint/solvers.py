@@ -1,0 +1,24 @@
+"""Engine names -> linear algebra (``--engine``, ``run.engine``)."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import csr_matrix
+
+from .linalg import ReferenceSolver, Solver
+from .lowrank import LowRankSolver
+
+#: name -> what it is; "auto" is the fastest exact one available
+ENGINES = {
+    "auto": "the fastest exact engine (lowrank)",
+    "reference": "assemble and factorize K for every state (the 1987 way; the oracle)",
+    "lowrank": "one cached factorization, each crack a rank-one product-form update; exact",
+}
+
+
+def make_solver(name: str, B: csr_matrix, u0: np.ndarray) -> Solver:
+    if name == "reference":
+        return ReferenceSolver(B, u0)
+    if name in ("auto", "lowrank"):
+        return LowRankSolver(B, u0)
+    raise ValueError(f"unknown engine {name!r}")

@@ -1,0 +1,66 @@
+"""The fast engine equals the reference engine event by event."""
+
+import numpy as np
+import pytest
+from helpers import lattice_specimen
+
+from rigidint.engine import Engine
+from rigidint.events import StopRules
+from rigidint.pipeline import build
+from rigidint.scene import default_scene
+
+
+def compare(spec, stop, tol=1e-9):
+    ref = list(Engine(spec, stop, "reference").run())
+    fast_engine = Engine(spec, stop, "lowrank")
+    fast = list(fast_engine.run())
+    assert len(ref) == len(fast) > 0
+    for a, b in zip(ref, fast, strict=True):
+        assert a.cracked == b.cracked
+        assert a.left == b.left
+        assert b.P_peak == pytest.approx(a.P_peak, rel=tol)
+        assert b.P_after == pytest.approx(a.P_after, rel=tol, abs=tol * a.P_peak)
+        assert b.W_f == pytest.approx(a.W_f, rel=tol)
+    return fast_engine
+
+
+@pytest.mark.parametrize("seed,beta,notch", [(0, 1.2, 4.0), (1, 1.1, 2.0), (2, 1.4, 6.0)])
+def test_lowrank_equals_reference_paper(seed, beta, notch):
+    scene = default_scene().with_values(
+        **{"particles.seed": seed, "interfaces.beta": beta, "notch.depth": notch}
+    )
+    eng = compare(build(scene), StopRules(w_max_over_peak=6.0))
+    assert eng.solver.updates > eng.solver.factorizations  # it really updated
+
+
+def test_lowrank_equals_reference_fuller():
+    scene = default_scene().with_values(
+        **{
+            "particles.gradation": "fuller",
+            "particles.d_min": 0.3,
+            "particles.d_max": 1.0,
+            "particles.aggregate_fraction": 0.55,
+            "specimen.width": 12.0,
+            "specimen.height": 12.0,
+            "notch.depth": 3.0,
+        }
+    )
+    compare(build(scene), StopRules(max_events=150))
+
+
+def test_lowrank_equals_reference_lattice_ties_to_separation():
+    spec = lattice_specimen(7, 8)
+    eng = compare(spec, StopRules(max_events=400))
+    assert eng.stop_reason in ("no_tension", "separated")
+    assert any(len(ev.cracked) > 1 for ev in eng.history)
+
+
+def test_batch_mode_is_approximate_but_close():
+    spec = build(default_scene().with_values(**{"notch.depth": 4.0}))
+    exact = list(Engine(spec, StopRules(w_max_over_peak=6.0)).run())
+    approx = list(Engine(spec, StopRules(w_max_over_peak=6.0), batch_tol=0.02).run())
+    assert len(approx) < len(exact)
+    p_exact = max(e.P_peak for e in exact)
+    p_approx = max(e.P_peak for e in approx)
+    assert abs(p_approx / p_exact - 1) < 0.05
+    assert np.isfinite([e.W_f for e in approx]).all()
