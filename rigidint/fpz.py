@@ -186,14 +186,29 @@ class SeedStudy:
     final_by_fraction: dict[float, np.ndarray]  # band fraction -> (n_seeds,) width / d_max at 5
 
     def mean(self) -> np.ndarray:
-        """(5,) mean width / d_max per instant."""
-        return np.nanmean(self.width_dmax, axis=0)
+        """(5,) mean width / d_max per instant over the seeds where it is defined."""
+        return nan_stats(self.width_dmax)[0]
 
     def std(self) -> np.ndarray:
         """(5,) sample standard deviation (ddof = 1) of width / d_max per instant."""
-        if len(self.seeds) < 2:
-            return np.full(5, np.nan)
-        return np.nanstd(self.width_dmax, axis=0, ddof=1)
+        return nan_stats(self.width_dmax)[1]
+
+    def count(self) -> np.ndarray:
+        """(5,) int: seeds with a defined width (at least MIN_CRACKS cracks) per instant."""
+        return np.sum(np.isfinite(self.width_dmax), axis=0)
+
+
+def nan_stats(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and sample s.d. (ddof = 1) over axis 0, ignoring NaN; NaN where undefined."""
+    a = np.asarray(a, float)
+    ok = np.isfinite(a)
+    n = ok.sum(axis=0)
+    z = np.where(ok, a, 0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.where(n > 0, z.sum(axis=0) / n, np.nan)
+        dev = np.where(ok, a - mean, 0.0)
+        std = np.where(n > 1, np.sqrt((dev**2).sum(axis=0) / (n - 1)), np.nan)
+    return mean, std
 
 
 def seed_study(

@@ -33,6 +33,7 @@ from .fpz import (
     InstantZone,
     SeedStudy,
     largest_diameter,
+    nan_stats,
     run_instants,
     seed_study,
 )
@@ -402,16 +403,14 @@ def summarize(res: RunResult, study: SeedStudy | None = None) -> dict[str, Any]:
             "seeds": list(study.seeds),
             "width_dmax_mean": study.mean().tolist(),
             "width_dmax_std": study.std().tolist(),
+            "width_defined_in": study.count().tolist(),
             "P_peak_mean": float(np.mean(study.P_peak)),
             "P_peak_std": float(np.std(study.P_peak, ddof=1)) if len(study.seeds) > 1 else None,
             "P5_over_Pmax": study.P_final_ratio.tolist(),
             "cracks_to_separate_5": study.to_separate.tolist(),
             "separated_at_5": int(np.sum(study.to_separate == 0)),
             "width5_by_fraction": {
-                f"{100 * f:.0f}%": [
-                    float(np.nanmean(v)),
-                    float(np.nanstd(v, ddof=1)) if len(v) > 1 else 0.0,
-                ]
+                f"{100 * f:.0f}%": [float(x) for x in nan_stats(v)]
                 for f, v in study.final_by_fraction.items()
             },
         }
@@ -489,6 +488,7 @@ def markdown(num: dict[str, Any], files: list[str]) -> str:
             + " | ".join(_f(v, ".2f") for v in s["width_dmax_mean"])
             + " |",
             "| s.d. | " + " | ".join(_f(v, ".2f") for v in s["width_dmax_std"]) + " |",
+            "| seeds with a width | " + " | ".join(str(v) for v in s["width_defined_in"]) + " |",
             "",
             f"Peak load {s['P_peak_mean']:.0f} ± {_f(s['P_peak_std'], '.0f')} lbf; at instant 5 "
             f"P / P_max = {np.mean(s['P5_over_Pmax']):.2f} ± "
