@@ -1,0 +1,5 @@
+import sys
+
+from .explorer import main
+
+sys.exit(main())

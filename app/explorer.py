@@ -1,0 +1,110 @@
+"""The explorer: one viser server, one shared simulation, a view and a panel.
+
+Every browser that connects sees the same simulation (the classroom case): the same scene, run
+and shown event, the same panel values. Each browser keeps its own camera (zoom, pan) and gets
+its own downloads. A browser that leaves costs nothing: no state is kept per browser.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+from pathlib import Path
+
+import viser
+
+from rigidint.scene import Scene, default_scene, load_scene
+
+from .panel import Panel
+from .simulation import Frame, Simulation
+from .view import View
+
+DEFAULT_SCENE = Path(__file__).resolve().parent.parent / "scenes" / "paper1987.toml"
+
+
+@dataclass
+class App:
+    server: viser.ViserServer
+    sim: Simulation
+    view: View
+    panel: Panel
+
+    def on_frame(self, frame: Frame) -> None:
+        with self.server.atomic():
+            self.view.update(frame)
+            self.panel.update(frame)
+
+    def close(self) -> None:
+        """Stop the worker (the caller owns the server)."""
+        self.sim.close()
+
+
+def open_scene(scene_path: str | Path | None) -> Scene:
+    if scene_path is not None:
+        return load_scene(scene_path)
+    if DEFAULT_SCENE.exists():
+        return load_scene(DEFAULT_SCENE)
+    return default_scene()
+
+
+def build_app(
+    server: viser.ViserServer,
+    scene_path: str | Path | None = None,
+    *,
+    scene: Scene | None = None,
+    autorun: bool = True,
+    speed: float = 20.0,
+    fps: float = 30.0,
+) -> App:
+    """Set up the explorer on ``server`` and start its solver worker (default: the paper's scene).
+
+    ``autorun=False`` starts paused at event 0 (tests); ``speed`` is in events per second.
+    """
+    scene = scene or open_scene(scene_path)
+    sim = Simulation(scene, fps=fps, speed=speed, autorun=autorun)
+    view = View(server)
+    panel = Panel(server, sim)
+    app = App(server, sim, view, panel)
+    sim.on_frame = app.on_frame
+    sim.start()
+    sim.wait_frames(1, timeout=30.0)  # the camera fits the specimen before a browser comes
+    return app
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scene", nargs="?", help="scene file (TOML); default: the paper's specimen")
+    p.add_argument("--host", default="127.0.0.1", help="address to bind (default: 127.0.0.1)")
+    p.add_argument("--port", type=int, default=8080, help="port (default: 8080; busy: the next)")
+
+
+def serve(args: argparse.Namespace) -> int:
+    """Run the explorer until Ctrl-C."""
+    import time
+
+    scene = open_scene(args.scene)  # a bad scene fails here, before a server starts
+    server = viser.ViserServer(host=args.host, port=args.port, verbose=False)
+    app = build_app(server, scene=scene)
+    host = "localhost" if args.host in ("127.0.0.1", "0.0.0.0", "::") else args.host
+    print(f"rigidint explorer: http://{host}:{server.get_port()}  (Ctrl-C to stop)", flush=True)
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        app.close()
+        server.stop()
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    from rigidint.errors import RigidintError
+
+    ap = argparse.ArgumentParser(prog="python -m app", description="rigidint browser explorer")
+    add_arguments(ap)
+    args = ap.parse_args(argv)
+    try:
+        return serve(args)
+    except RigidintError as e:
+        print(f"rigidint: error: {e}", flush=True)
+        return 2

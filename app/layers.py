@@ -1,0 +1,137 @@
+"""What the explorer draws, as plain arrays: one batch per layer, built from ``rigidint.cells``.
+
+Nothing here knows about viser: the view (``app.view``) sends these arrays, the SVG export
+(``app.export``) writes them. Coordinates are the specimen's (in); the view lies in z = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rigidint.cells import (
+    center_segments,
+    crack_lines,
+    force_levels,
+    particle_cells,
+    polyline_segments,
+)
+from rigidint.engine import State
+from rigidint.specimen import Specimen
+
+#: sRGB colors (0-255) of the layers; the legend in the panel uses the same ones
+COLORS = {
+    "particle": (214, 196, 160),  # cell of a particle that carries load
+    "edge_particle": (190, 170, 130),  # cell of a supported or loaded particle
+    "left": (236, 236, 236),  # cell of a particle that left the system (or was pruned)
+    "band40": (40, 110, 230),  # 40-60 % of strength
+    "band60": (245, 150, 20),  # 60-80 %
+    "band80": (215, 20, 30),  # >= 80 %
+    "crack": (20, 20, 20),
+    "notch": (120, 0, 140),
+    "support": (0, 120, 60),  # bottom edge, u_y = 0
+    "load": (200, 0, 120),  # top edge, u_y = w
+}
+#: line widths (screen pixels) of the force bands: the paper's dotted / dashed / solid
+BAND_WIDTH = (1.5, 3.0, 5.0)
+BAND_LABELS = ("40-60 %", "60-80 %", ">= 80 %")
+
+
+def srgb_to_linear(rgb: np.ndarray) -> np.ndarray:
+    """(..., 3) sRGB 0-255 -> linear 0-255 (viser and glTF read vertex colors as linear)."""
+    c = np.asarray(rgb, float) / 255.0
+    lin = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    return np.round(lin * 255.0).astype(np.uint8)
+
+
+@dataclass(frozen=True)
+class Cells:
+    """All particle cells of a specimen, triangulated once (fans of the convex polygons)."""
+
+    vertices: np.ndarray  # (V, 2) float64, in
+    faces: np.ndarray  # (F, 3) int64: vertex ids
+    owner: np.ndarray  # (V,) int64: particle id of each vertex
+    polygons: list[np.ndarray]  # per particle (K, 2), in (empty (0, 2) when clipped away)
+
+
+def build_cells(spec: Specimen) -> Cells:
+    polys = particle_cells(spec)
+    verts, faces, owner = [], [], []
+    base = 0
+    for p, poly in enumerate(polys):
+        k = len(poly)
+        if k < 3:
+            continue
+        verts.append(poly)
+        owner.append(np.full(k, p))
+        t = np.arange(1, k - 1)
+        faces.append(np.column_stack([np.zeros(k - 2, int), t, t + 1]) + base)
+        base += k
+    return Cells(
+        vertices=np.concatenate(verts) if verts else np.zeros((0, 2)),
+        faces=np.concatenate(faces) if faces else np.zeros((0, 3), np.int64),
+        owner=np.concatenate(owner) if owner else np.zeros(0, np.int64),
+        polygons=polys,
+    )
+
+
+def cell_classes(spec: Specimen, active: np.ndarray) -> np.ndarray:
+    """(N,) str: "particle", "edge_particle" or "left" for each particle."""
+    cls = np.full(spec.packing.n, "particle", dtype=object)
+    edge = np.zeros(spec.packing.n, bool)
+    edge[spec.bottom] = True
+    edge[spec.top] = True
+    cls[edge] = "edge_particle"
+    cls[~active] = "left"
+    return cls
+
+
+def cell_vertex_colors(cells: Cells, classes: np.ndarray) -> np.ndarray:
+    """(V, 4) uint8 linear RGBA for the vertices of ``cells``."""
+    lut = {k: srgb_to_linear(np.array(COLORS[k])) for k in ("particle", "edge_particle", "left")}
+    per_particle = np.array([lut[c] for c in classes], np.uint8).reshape(-1, 3)
+    rgb = per_particle[cells.owner]
+    return np.column_stack([rgb, np.full(len(rgb), 255, np.uint8)])
+
+
+@dataclass(frozen=True)
+class Lines:
+    """The line layers at one state: (n, 2, 2) segments, in."""
+
+    bands: tuple[np.ndarray, np.ndarray, np.ndarray]  # 40-60, 60-80, >= 80 % (center to center)
+    cracks: np.ndarray  # wavy polylines along cracked chords, as segments
+
+
+def build_lines(spec: Specimen, state: State) -> Lines:
+    ids = force_levels(state.ratio, state.cracked, state.gone)
+    bands = tuple(center_segments(spec, b) for b in ids)
+    cracked = np.flatnonzero(state.cracked & ~state.gone)
+    cracks = polyline_segments(crack_lines(spec, cracked))
+    return Lines(bands=bands, cracks=cracks)  # type: ignore[arg-type]
+
+
+def frame_segments(spec: Specimen) -> dict[str, np.ndarray]:
+    """Static lines: the notch, the supported bottom edge and the loaded top edge, (n, 2, 2)."""
+    p = spec.packing
+    W, H = p.width, p.height
+    out = {
+        "support": np.array([[[0.0, 0.0], [W, 0.0]]]),
+        "load": np.array([[[0.0, H], [W, H]]]),
+        "outline": np.array([[[0.0, 0.0], [0.0, H]], [[W, 0.0], [W, H]]]),
+    }
+    if spec.notch.depth > 0:
+        y = spec.notch.level(H)
+        out["notch"] = np.array([[[0.0, y], [spec.notch.depth, y]]])
+    else:
+        out["notch"] = np.zeros((0, 2, 2))
+    return out
+
+
+def lift(seg: np.ndarray, z: float) -> np.ndarray:
+    """(n, 2, 2) -> (n, 2, 3) float32 at height z."""
+    seg = np.asarray(seg, float).reshape(-1, 2, 2)
+    out = np.empty((len(seg), 2, 3), np.float32)
+    out[..., :2] = seg
+    out[..., 2] = z
+    return out

@@ -1,0 +1,136 @@
+"""The top-down 2D view in viser: one node per layer, only changed layers are sent.
+
+Layers (z from the bottom up): particle cells (one trimesh with vertex colors: carrying,
+supported/loaded, left), the three force bands, the wavy cracks, the specimen frame (supported
+bottom edge, loaded top edge, notch).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import trimesh
+import viser
+
+from .layers import BAND_WIDTH, COLORS, cell_vertex_colors, frame_segments, lift, srgb_to_linear
+from .simulation import Frame
+
+Z_BANDS, Z_CRACKS, Z_FRAME = 0.02, 0.03, 0.04
+_EMPTY = np.zeros((1, 2, 3), np.float32)  # a degenerate stand-in for an empty layer
+
+
+def _rgb(name: str) -> np.ndarray:
+    return srgb_to_linear(np.array(COLORS[name]))
+
+
+class View:
+    """Scene nodes of the explorer; ``update(frame)`` is called by the solver worker."""
+
+    def __init__(self, server: viser.ViserServer):
+        self.server = server
+        sc = server.scene
+        sc.set_up_direction("+y")
+        sc.world_axes.visible = False
+        sc.configure_environment_map(hdri=None)
+        sc.configure_default_lights(enabled=True, cast_shadow=False)
+        self._cells_key: tuple | None = None
+        self._frame_key: tuple | None = None
+        self._lines_key: list[bytes | None] = [None] * 4
+        self.cells: viser.GlbHandle | None = None
+        self.bands = [
+            sc.add_line_segments(
+                f"/bands/{k}",
+                _EMPTY,
+                _rgb(name),
+                thickness=BAND_WIDTH[k],
+                thickness_units="screen",
+                visible=False,
+            )
+            for k, name in enumerate(("band40", "band60", "band80"))
+        ]
+        self.cracks = sc.add_line_segments(
+            "/cracks", _EMPTY, _rgb("crack"), thickness=2.0, thickness_units="screen", visible=False
+        )
+        self.sent = {"cells": 0, "lines": 0, "frame": 0}  # layer updates sent (for tests)
+
+    def update(self, frame: Frame) -> None:
+        with self.server.atomic():
+            self._update_frame(frame)
+            self._update_cells(frame)
+            for k, seg in enumerate(frame.lines.bands):
+                self._update_lines(k, self.bands[k], seg, Z_BANDS)
+            self._update_lines(3, self.cracks, frame.lines.cracks, Z_CRACKS)
+
+    def _update_frame(self, frame: Frame) -> None:
+        spec = frame.spec
+        p = spec.packing
+        key = (p.width, p.height, spec.notch.depth, spec.notch.level(p.height))
+        if key == self._frame_key:
+            return
+        self._frame_key = key
+        sc = self.server.scene
+        fs = frame_segments(spec)
+        sc.add_line_segments(
+            "/frame/outline",
+            lift(fs["outline"], Z_FRAME),
+            _rgb("left") // 2,
+            thickness=1.0,
+            thickness_units="screen",
+        )
+        for name in ("support", "load", "notch"):
+            seg = fs[name]
+            sc.add_line_segments(
+                f"/frame/{name}",
+                lift(seg, Z_FRAME) if len(seg) else _EMPTY,
+                _rgb(name),
+                thickness=5.0,
+                thickness_units="screen",
+                visible=bool(len(seg)),
+            )
+        self.sent["frame"] += 1
+        self.fit_camera(p.width, p.height)
+
+    def fit_camera(self, W: float, H: float) -> None:
+        """Look straight down at the specimen from far away (no orthographic camera in viser).
+
+        Sets the camera of new browsers and of "Reset view"; a connected browser keeps its own
+        zoom and pan.
+        """
+        cam = self.server.initial_camera
+        dist = 200.0
+        half = 0.56 * max(W, H)
+        cam.position = (W / 2, H / 2, dist)
+        cam.look_at = (W / 2, H / 2, 0.0)
+        cam.up = (0.0, 1.0, 0.0)
+        cam.fov = 2 * math.atan(half / dist)
+        cam.far = 2 * dist
+
+    def _update_cells(self, frame: Frame) -> None:
+        classes = frame.classes
+        key = (id(frame.cells), hash(tuple(classes)))
+        if key == self._cells_key:
+            return
+        self._cells_key = key
+        cells = frame.cells
+        v = np.column_stack([cells.vertices, np.zeros(len(cells.vertices))])
+        mesh = trimesh.Trimesh(
+            vertices=v,
+            faces=cells.faces,
+            vertex_colors=cell_vertex_colors(cells, classes),
+            process=False,
+        )
+        self.cells = self.server.scene.add_mesh_trimesh(
+            "/cells", mesh, cast_shadow=False, receive_shadow=False
+        )
+        self.sent["cells"] += 1
+
+    def _update_lines(self, k: int, handle, seg: np.ndarray, z: float) -> None:
+        pts = lift(seg, z) if len(seg) else _EMPTY
+        key = pts.tobytes() if len(seg) else b""
+        if key == self._lines_key[k]:
+            return
+        self._lines_key[k] = key
+        handle.points = pts
+        handle.visible = bool(len(seg))
+        self.sent["lines"] += 1
