@@ -20,6 +20,7 @@ import argparse
 import csv
 import itertools
 import json
+import logging
 import math
 import os
 import signal
@@ -481,6 +482,7 @@ def local_cluster(workers: int | None = None) -> Any:
             threads_per_worker=1,
             processes=True,
             dashboard_address=None,
+            silence_logs=logging.ERROR,
             env=env,
         )
     finally:
@@ -546,6 +548,9 @@ def plot_summary(out: str | Path) -> list[Path]:
     quantities = (("P_peak", "peak load P (lbf)", P), ("W_f", "W_f (lbf in)", Wf))
     files = []
     title = f"{len(rows)} realizations"
+    if (out / MANIFEST).exists():
+        scene_title = json.loads((out / MANIFEST).read_text(encoding="utf-8")).get("title")
+        title = f"{scene_title}\n{title}" if scene_title else title
     if names:
         fig, axes = plt.subplots(len(names), 2, figsize=(10, 3.6 * len(names)), squeeze=False)
         for ax_row, name in zip(axes, names, strict=True):
