@@ -7,6 +7,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
+
+# one BLAS thread: the per-event dense products are small, and threads oversubscribe 2 cores
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import platform
 import sys
 import time

@@ -63,6 +63,8 @@ class Engine:
         self.u0[3 * spec.top + 1] = 1.0
         self.solver: Solver = make_solver(engine, self.B, self.u0)
         self.rigidity = Rigidity(spec)
+        # (2m,) P = _top_rows . q: the top particles' u_y columns of B, summed
+        self._top_rows = np.asarray(self.B[:, 3 * spec.top + 1].sum(axis=1)).ravel()
         self.crack_energy = spec.strength**2 / (2 * spec.kn)
         self.history: list[Event] = []
         self.finished = False
@@ -100,7 +102,7 @@ class Engine:
 
     def _forces(self, u: np.ndarray):
         q = self._k() * (self.B @ u)
-        P = float((self.Bt @ q)[3 * self.spec.top + 1].sum())
+        P = float(self._top_rows @ q)  # sum of the vertical reactions of the top particles
         return u, q[0::2], q[1::2], P
 
     def _settle(self, candidates: np.ndarray) -> np.ndarray:

@@ -54,6 +54,7 @@ class LowRankSolver:
             lu = factorize(Kff.tocsc())
         except RuntimeError:
             lu = None
+        self.b_norm = float(np.linalg.norm(b)) or 1.0
         x, reg = robust_solve(Kff, b, lu) if len(f) else (np.zeros(0), False)
         self.regularized_solves += reg
         # a regularized system cannot be updated: keep no factor, so the next call starts over
@@ -123,11 +124,7 @@ class LowRankSolver:
         u = self.u0.copy()
         u[self.f] = self.x
         r = (self.Bt @ (k * (self.B @ u)))[self.f]  # K_FF x + K_FP u_P = K_FF x - b
-        u_p = self.u0.copy()
-        u_p[self.f] = 0.0
-        b = -(self.Bt @ (k * (self.B @ u_p)))[self.f]
-        nb = np.linalg.norm(b)
-        return bool(np.linalg.norm(r) <= RESIDUAL_TOL * (nb if nb > 0 else 1.0))
+        return bool(np.linalg.norm(r) <= RESIDUAL_TOL * self.b_norm)
 
 
 __all__ = ["LowRankSolver", "relative_residual"]

@@ -1,0 +1,236 @@
+"""``rigidint bench``: run time against error for each engine and mode, on one machine, one run.
+
+For the paper scene and generated Fuller-graded specimens of about 3k, 10k and 30k particles
+(100k with --big): events per second, total time, per-event time over the time of one solve with
+the current factor (the distance to the floor), and the error against the exact reference over
+the same events. The reference runs in the same process on the same specimen (fewer events for
+the big sizes), so the ratios hold on a noisy machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .engine import Engine
+from .events import StopRules
+from .linalg import factorize
+from .pipeline import build
+from .scene import default_scene, load_scene
+
+ROOT = Path(__file__).resolve().parents[1]
+#: particles per in^2 of the generated specimens (Fuller d 0.25-1 in, q 0.5, 55 % aggregate)
+DENSITY = 3.29
+# (label, target particles, exact events, reference events)
+SIZES = [("3k", 3000, 1000, 60), ("10k", 10000, 400, 25), ("30k", 30000, 150, 8)]
+BIG = [("100k", 100000, 60, 3)]
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("bench", help="benchmark engines: run time against error")
+    p.add_argument("--out", default="bench", help="output folder (default: bench)")
+    p.add_argument("--big", action="store_true", help="also 100k particles")
+    p.add_argument("--sizes", default="paper,3k,10k,30k", help="comma list of sizes")
+    p.add_argument("--repeat", type=int, default=3, help="timing repeats (median)")
+
+
+def generated_scene(n: int):
+    side = float(np.sqrt(n / DENSITY))
+    return default_scene().with_values(
+        **{
+            "particles.gradation": "fuller",
+            "particles.d_min": 0.25,
+            "particles.d_max": 1.0,
+            "particles.q": 0.5,
+            "particles.aggregate_fraction": 0.55,
+            "specimen.width": side,
+            "specimen.height": side,
+            "notch.depth": side / 4,
+        }
+    )
+
+
+def solve_time(eng: Engine, repeat: int = 5) -> float:
+    """Seconds for one solve with the factor of the current state (median)."""
+    from .assembly import row_stiffness, stiffness
+
+    K = stiffness(eng.B, row_stiffness(eng.spec, eng.cracked, eng.gone))
+    f = np.flatnonzero(eng._free())
+    lu = factorize(K[f][:, f].tocsc())
+    b = np.random.default_rng(0).normal(size=len(f))
+    ts = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        lu.solve(b)
+        ts.append(time.perf_counter() - t)
+    return statistics.median(ts)
+
+
+def timed_run(spec, stop, engine="auto", batch_tol=0.0, repeat=1):
+    best = None
+    times = []
+    for _ in range(repeat):
+        eng = Engine(spec, stop, engine, batch_tol=batch_tol)
+        t = time.perf_counter()
+        hist = list(eng.run())
+        times.append(time.perf_counter() - t)
+        best = (eng, hist)
+    assert best is not None
+    return best[0], best[1], statistics.median(times)
+
+
+def compare(ref, other) -> dict[str, Any]:
+    n = min(len(ref), len(other))
+    first_diff = next((k + 1 for k in range(n) if ref[k].cracked != other[k].cracked), None)
+    upto = (first_diff - 1) if first_diff else n
+    err = max((abs(other[k].P_peak / ref[k].P_peak - 1) for k in range(upto)), default=0.0)
+    return {"events_compared": n, "first_differing_event": first_diff, "max_rel_err_P_peak": err}
+
+
+def bench_size(label, scene, n_exact, n_ref, repeat) -> dict[str, Any]:
+    t = time.perf_counter()
+    spec = build(scene)
+    t_build = time.perf_counter() - t
+    out: dict[str, Any] = {
+        "size": label,
+        "particles": spec.n_kept,
+        "dof": 3 * spec.n_kept,
+        "interfaces": spec.m,
+        "build_s": t_build,
+        "modes": [],
+    }
+    stop = StopRules(max_events=n_exact, w_max_over_peak=6.0 if label == "paper" else None)
+    eng_fast, fast, t_fast = timed_run(spec, stop, "lowrank", repeat=repeat)
+    t_solve = solve_time(eng_fast)
+    out["solve_s"] = t_solve
+    n_ref = min(n_ref, len(fast))
+    eng_ref, ref, t_ref = timed_run(spec, StopRules(max_events=n_ref), "reference")
+    ref_rate = len(ref) / t_ref
+    cmp_exact = compare(ref, fast)
+    rows = [
+        (
+            "reference",
+            ref,
+            t_ref,
+            {"events_compared": len(ref), "first_differing_event": None, "max_rel_err_P_peak": 0.0},
+        ),
+        ("lowrank (exact)", fast, t_fast, cmp_exact),
+    ]
+    w_end = max(e.w for e in fast)
+    for tol in (0.01, 0.05):
+        stop_b = StopRules(max_events=n_exact, w_max=w_end)
+        _, hb, tb = timed_run(spec, stop_b, "lowrank", batch_tol=tol, repeat=repeat)
+        pe = max(e.P_peak for e in fast)
+        pb = max(e.P_peak for e in hb) if hb else 0.0
+        wf_exact = fast[-1].W_f
+        wf_b = hb[-1].W_f if hb else 0.0
+        rows.append(
+            (
+                f"lowrank batch {tol:g}",
+                hb,
+                tb,
+                {
+                    "events_compared": 0,
+                    "first_differing_event": None,
+                    "max_rel_err_P_peak": abs(pb / pe - 1),
+                    "W_f_rel_err": abs(wf_b / wf_exact - 1),
+                },
+            )
+        )
+    for name, hist, tt, err in rows:
+        k = len(hist)
+        rate = k / tt if tt > 0 else float("inf")
+        cracks = sum(len(e.cracked) for e in hist)
+        out["modes"].append(
+            {
+                "mode": name,
+                "events": k,
+                "cracked": cracks,
+                "time_s": tt,
+                "events_per_s": rate,
+                "per_event_over_solve": (tt / k) / t_solve if k else None,
+                "speedup_vs_reference": rate / ref_rate,
+                **err,
+            }
+        )
+    out["lowrank_factorizations"] = eng_fast.solver.factorizations
+    return out
+
+
+def table(results) -> str:
+    lines = [
+        "| size | DOF | mode | events | events/s | per event / one solve | x reference | "
+        "max rel err P_peak | first differing event |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in results:
+        for m in r["modes"]:
+            err = m["max_rel_err_P_peak"]
+            extra = f" (W_f {m['W_f_rel_err']:.1e})" if "W_f_rel_err" in m else ""
+            lines.append(
+                f"| {r['size']} | {r['dof']} | {m['mode']} | {m['events']} | "
+                f"{m['events_per_s']:.0f} | {m['per_event_over_solve']:.2f} | "
+                f"{m['speedup_vs_reference']:.1f} | {err:.1e}{extra} | "
+                f"{m['first_differing_event'] or '-'} |"
+            )
+    return "\n".join(lines)
+
+
+def plot(results, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    for r in results:
+        xs = [max(m["max_rel_err_P_peak"], 1e-16) for m in r["modes"]]
+        ys = [1e3 / m["events_per_s"] for m in r["modes"]]
+        ax.plot(xs, ys, "o-", label=f"{r['size']} ({r['dof']} DOF)")
+        for m, x, y in zip(r["modes"], xs, ys, strict=True):
+            ax.annotate(
+                m["mode"].split(" (")[0],
+                (x, y),
+                fontsize=6,
+                xytext=(3, 3),
+                textcoords="offset points",
+            )
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("max relative error of P_peak vs exact (floor 1e-16)")
+    ax.set_ylabel("time per event (ms)")
+    ax.set_title("rigidint bench: run time against error")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def main(args: argparse.Namespace) -> int:
+    wanted = args.sizes.split(",")
+    sizes = SIZES + (BIG if args.big else [])
+    if args.big and "100k" not in wanted:
+        wanted.append("100k")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    results = []
+    if "paper" in wanted:
+        scene = load_scene(ROOT / "scenes" / "paper1987.toml")
+        results.append(bench_size("paper", scene, 10_000, 10_000, args.repeat))
+        print(table(results[-1:]), flush=True)
+    for label, n, n_exact, n_ref in sizes:
+        if label in wanted:
+            results.append(bench_size(label, generated_scene(n), n_exact, n_ref, args.repeat))
+            print(table(results[-1:]).splitlines()[-4:], sep="\n", flush=True)
+    (out / "bench.json").write_text(json.dumps(results, indent=2))
+    (out / "bench.md").write_text(table(results) + "\n")
+    plot(results, out / "bench.png")
+    print(table(results))
+    print(f"-> {out}/bench.json, bench.md, bench.png")
+    return 0
