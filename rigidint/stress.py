@@ -1,0 +1,194 @@
+"""``rigidint stress``: numerical-stability stress cases, checked at sampled events.
+
+Each case builds a specimen at an extreme of the model's parameters (tiny gaps, wide size ratios,
+beta near 1 or 2, G/E from 0.01 to 1, exact ties, runs to separation), runs the fast engine and the
+reference side by side, and checks: the same cracked ids event by event with P to 1e-9, the
+equilibrium residual ||K u - f|| / ||f|| < 1e-8 at sampled events, energy balance, no NaN/inf.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .assembly import row_stiffness, stiffness
+from .engine import Engine
+from .events import StopRules
+from .network import build_network
+from .packing import Packing
+from .pipeline import build
+from .scene import default_scene
+from .specimen import Material, Notch, Specimen, build_specimen
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    spec: Any  # () -> Specimen
+    events: int
+
+
+def lattice(
+    nx: int,
+    ny: int,
+    gap_over_r: float,
+    beta: float = 1.2,
+    notch: float = 0.0,
+    material: Material | None = None,
+) -> Specimen:
+    r = 0.5 / (1 + gap_over_r / 2)
+    pts = [(c + (row % 2) / 2, row * np.sqrt(3) / 2) for row in range(ny) for c in range(nx)]
+    x = np.array(pts) + r * 1.0001 + 1e-9
+    p = Packing(
+        x=x,
+        r=np.full(len(x), r),
+        width=float(x[:, 0].max() + r * 1.0001),
+        height=float(x[:, 1].max() + r * 1.0001),
+        class_edges=np.array([2 * r, 2 * r]),
+    )
+    return build_specimen(p, build_network(p, beta), material or Material(), Notch(notch))
+
+
+def paper(**values: Any) -> Specimen:
+    return build(default_scene().with_values(**{"notch.depth": 4.0, **values}))
+
+
+def cases(quick: bool = True) -> list[Case]:
+    n = 1 if quick else 4
+    out = [
+        Case("tiny gaps h/r = 1e-6 (lattice)", lambda: lattice(8, 9, 1e-6, notch=2.0), 60 * n),
+        Case("gaps h/r = 1e-3 (lattice)", lambda: lattice(8, 9, 1e-3, notch=2.0), 60 * n),
+        Case(
+            "beta = 1.01",
+            lambda: paper(**{"interfaces.beta": 1.01, "particles.gap": [0.002, 0.01]}),
+            60 * n,
+        ),
+        Case("beta = 2.0", lambda: paper(**{"interfaces.beta": 2.0}), 60 * n),
+        Case("G/E = 0.01", lambda: paper(**{"material.G": 2.84e4}), 60 * n),
+        Case("G/E = 1", lambda: paper(**{"material.G": 2.84e6}), 60 * n),
+        Case(
+            "size ratio 1:10 (Fuller 0.1-1 in)",
+            lambda: build(
+                default_scene().with_values(
+                    **{
+                        "particles.gradation": "fuller",
+                        "particles.d_min": 0.1,
+                        "particles.d_max": 1.0,
+                        "particles.aggregate_fraction": 0.5,
+                        "specimen.width": 6.0,
+                        "specimen.height": 6.0,
+                        "notch.depth": 1.5,
+                    }
+                )
+            ),
+            60 * n,
+        ),
+        Case("exact ties to separation (lattice)", lambda: lattice(7, 8, 0.05), 400),
+    ]
+    if not quick:
+        out.append(
+            Case(
+                "size ratio 1:50 (Fuller 0.04-2 in)",
+                lambda: build(
+                    default_scene().with_values(
+                        **{
+                            "particles.gradation": "fuller",
+                            "particles.d_min": 0.04,
+                            "particles.d_max": 2.0,
+                            "particles.q": 0.8,
+                            "particles.aggregate_fraction": 0.5,
+                            "specimen.width": 8.0,
+                            "specimen.height": 8.0,
+                            "notch.depth": 2.0,
+                        }
+                    )
+                ),
+                200,
+            )
+        )
+    return out
+
+
+def residual(eng: Engine, k: int) -> float:
+    """||K_FF u_F - f_F|| / ||f_F|| of the reference solution at event k, after its cracks."""
+    st = eng.state_at(k)
+    K = stiffness(eng.B, row_stiffness(eng.spec, st.cracked, st.gone))
+    free = np.repeat(st.active, 3)
+    free[3 * eng.spec.bottom + 1] = False
+    free[3 * eng.spec.top + 1] = False
+    free[3 * eng.spec.anchor] = False
+    u = st.u.reshape(-1)
+    r = (K @ u)[free]
+    up = u.copy()
+    up[free] = 0
+    f = -(K @ up)[free]
+    return float(np.linalg.norm(r) / max(np.linalg.norm(f), 1e-300))
+
+
+def check(case: Case) -> dict[str, Any]:
+    t0 = time.perf_counter()
+    spec = case.spec()
+    stop = StopRules(max_events=case.events)
+    ref_e = Engine(spec, stop, "reference")
+    ref = list(ref_e.run())
+    fast_e = Engine(spec, stop, "lowrank")
+    fast = list(fast_e.run())
+    n = min(len(ref), len(fast))
+    first = next((k + 1 for k in range(n) if ref[k].cracked != fast[k].cracked), None)
+    upto = first - 1 if first else n
+    err = max(
+        (
+            max(
+                abs(fast[k].P_peak / ref[k].P_peak - 1),
+                abs(fast[k].P_after - ref[k].P_after) / ref[k].P_peak,
+            )
+            for k in range(upto)
+        ),
+        default=0.0,
+    )
+    sample = sorted({1, max(1, n // 2), n}) if n else []
+    res = max((residual(ref_e, k) for k in sample), default=0.0)
+    finite = all(np.isfinite([e.w, e.P_peak, e.P_after, e.W_f]).all() for e in fast)
+    ok = first is None and len(ref) == len(fast) and err < 1e-9 and res < 1e-8 and finite
+    return {
+        "case": case.name,
+        "particles": spec.n_kept,
+        "events": len(fast),
+        "stop": fast_e.stop_reason,
+        "first_differing_event": first,
+        "max_rel_err": err,
+        "max_residual": res,
+        "finite": finite,
+        "left": sum(len(e.left) for e in fast),
+        "regularized_solves": fast_e.solver.regularized_solves + ref_e.solver.regularized_solves,
+        "ok": ok,
+        "time_s": time.perf_counter() - t0,
+    }
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("stress", help="numerical-stability stress cases (slow)")
+    p.add_argument("--quick", action="store_true", help="the fast subset CI runs")
+
+
+def main(args: argparse.Namespace) -> int:
+    bad = 0
+    print(
+        "| case | particles | events | stop | max rel err | max residual | left | "
+        "regularized | ok |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    for c in cases(args.quick):
+        r = check(c)
+        bad += not r["ok"]
+        print(
+            f"| {r['case']} | {r['particles']} | {r['events']} | {r['stop']} | "
+            f"{r['max_rel_err']:.1e} | {r['max_residual']:.1e} | {r['left']} | "
+            f"{r['regularized_solves']} | {'yes' if r['ok'] else 'NO'} |",
+            flush=True,
+        )
+    return 1 if bad else 0

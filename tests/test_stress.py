@@ -1,0 +1,20 @@
+"""Numerical-stability stress cases: the fast subset runs in CI, the rest behind -m slow."""
+
+import pytest
+
+from rigidint.stress import cases, check
+
+
+@pytest.mark.parametrize("case", cases(quick=True), ids=lambda c: c.name)
+def test_stress_quick(case):
+    r = check(case)
+    assert r["first_differing_event"] is None
+    assert r["max_rel_err"] < 1e-9
+    assert r["max_residual"] < 1e-8
+    assert r["finite"] and r["ok"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", cases(quick=False), ids=lambda c: c.name)
+def test_stress_full(case):
+    assert check(case)["ok"]
