@@ -1,0 +1,241 @@
+"""Ensembles on Dask: a real LocalCluster, resume after an interruption, failures recorded."""
+
+from __future__ import annotations
+
+import csv
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from rigidint import cli
+from rigidint.errors import RigidintError
+from rigidint.scene import load_scene
+from rigidint.sweep import (
+    RESULT_COLUMNS,
+    SCATTER_PNG,
+    SIZE_EFFECT_PNG,
+    Plan,
+    local_cluster,
+    parse_seeds,
+    parse_sets,
+    plot_summary,
+    read_results,
+    run_sweep,
+    split_values,
+    statistics,
+)
+
+SCENE = Path(__file__).resolve().parents[1] / "scenes" / "paper1987.toml"
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    from distributed import Client
+
+    lc = local_cluster(2)
+    client = Client(lc)
+    yield lc, client
+    client.close()
+    lc.close()
+
+
+def plan(sets: list[str], seeds: str) -> Plan:
+    return Plan(load_scene(SCENE), parse_sets(sets), parse_seeds(seeds))
+
+
+def rows_of(out: Path) -> list[dict[str, str]]:
+    return read_results(out / "results.csv")
+
+
+def test_sweep_on_a_local_cluster_reproduces_single_runs(cluster, tmp_path, capsys):
+    lc, client = cluster
+    assert len(lc.workers) == 2
+    env = client.run(lambda: (os.environ.get("OPENBLAS_NUM_THREADS"), os.getpid()))
+    assert {v[0] for v in env.values()} == {"1"}
+    assert len({v[1] for v in env.values()}) == 2  # two processes, not threads
+
+    out = tmp_path / "sw"
+    argv = ["sweep", str(SCENE), "--seeds", "0:4", "--set", "run.max_events=20"]
+    rc = cli.main([*argv, "--scheduler", lc.scheduler_address, "--out", str(out)])
+    assert rc == 0
+    rows = rows_of(out)
+    assert list(rows[0]) == ["run.max_events", "seed", *RESULT_COLUMNS]
+    assert [r["seed"] for r in rows] == ["0", "1", "2", "3"]
+    assert {r["status"] for r in rows} == {"ok"} and {r["events"] for r in rows} == {"20"}
+    assert len({r["P_peak"] for r in rows}) == 4  # four different specimens
+    err = capsys.readouterr().err
+    assert err.count("seed=") == 4 and "peak" in err  # a line per finished task
+
+    # the realization on a worker is the one `rigidint run` computes here
+    scene = load_scene(SCENE, ["run.max_events=20", "particles.seed=2"])
+    spec, eng, _, _ = cli.run_scene(scene)
+    s = cli.summary(scene, spec, eng, {})
+    r = rows[2]
+    assert int(r["generated"]) == s["counts"]["generated"]
+    assert int(r["kept"]) == s["counts"]["kept"]
+    assert int(r["interfaces"]) == s["counts"]["interfaces"]
+    assert float(r["P_peak"]) == pytest.approx(s["peak"]["P"], rel=1e-9)
+    assert float(r["w_peak"]) == pytest.approx(s["peak"]["w"], rel=1e-9)
+    assert float(r["W_f"]) == pytest.approx(s["final"]["W_f"], rel=1e-9)
+    assert float(r["energy_released"]) == pytest.approx(s["final"]["energy_released"], rel=1e-9)
+    assert float(r["width"]) == pytest.approx(s["specimen"]["width"], rel=1e-12)
+    assert (out / SCATTER_PNG).read_bytes().startswith(PNG)
+    assert not (out / SIZE_EFFECT_PNG).exists()
+
+
+def test_resume_after_an_interruption_computes_only_the_missing_tasks(cluster, tmp_path):
+    _, client = cluster
+    p = plan(["run.max_events=5"], "0:6")
+    out = tmp_path / "sw"
+    calls = []
+
+    def ctrl_c_after_two(row, done, todo):
+        calls.append(row["seed"])
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+
+    first = run_sweep(p, out, client, on_row=ctrl_c_after_two)
+    assert first.interrupted and 2 <= first.computed < 6
+    assert len(rows_of(out)) == first.computed  # nothing that came back is lost
+
+    second = run_sweep(p, out, client)
+    assert not second.interrupted
+    assert (second.skipped, second.computed) == (first.computed, 6 - first.computed)
+    full = rows_of(out)
+    assert [r["seed"] for r in full] == [str(s) for s in range(6)]
+
+    # lose two rows and tear the last line, as a kill in mid-write would
+    with open(out / "results.csv", "w", newline="") as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(full[0])
+        for r in full:
+            if r["seed"] not in ("1", "4", "5"):
+                w.writerow(r.values())
+        fh.write("5,264,264")  # seed 5, torn
+    third = run_sweep(p, out, client)
+    assert (third.skipped, third.computed) == (3, 3)
+    again = rows_of(out)
+    assert [r["seed"] for r in again] == [str(s) for s in range(6)]
+    for a, b in zip(full, again, strict=True):  # the same realizations, the same numbers
+        assert (a["P_peak"], a["W_f"], a["events"]) == (b["P_peak"], b["W_f"], b["events"])
+
+    assert run_sweep(p, out, client).computed == 0
+
+
+def test_a_failing_realization_is_recorded_and_the_others_go_on(tmp_path, capsys):
+    out = tmp_path / "sw"
+    argv = [
+        "sweep",
+        str(SCENE),
+        "--seeds",
+        "0",
+        "--set",
+        "specimen.width=auto,5",
+        "--set",
+        "interfaces.beta=1.2,0.9",
+        "--set",
+        "run.max_events=3",
+        "--workers",
+        "2",
+        "--out",
+        str(out),
+    ]
+    assert cli.main(argv) == 1  # on its own LocalCluster
+    rows = {(r["specimen.width"], r["interfaces.beta"]): r for r in rows_of(out)}
+    assert set(rows) == {("auto", "1.2"), ("auto", "0.9"), ("5.0", "1.2"), ("5.0", "0.9")}
+    assert rows["auto", "1.2"]["status"] == "ok" and rows["auto", "1.2"]["error"] == ""
+    assert rows["auto", "0.9"]["status"] == "error"
+    assert rows["auto", "0.9"]["error"] == "interfaces.beta: must be > 1, got 0.9"
+    assert rows["5.0", "1.2"]["status"] == "error"
+    assert "the discs do not fit" in rows["5.0", "1.2"]["error"]
+    assert rows["5.0", "1.2"]["P_peak"] == ""
+    assert "3 failed" in capsys.readouterr().out
+
+
+def test_errors_are_skipped_on_resume_unless_retried(cluster, tmp_path):
+    _, client = cluster
+    p = plan(["interfaces.beta=1.2,0.9", "run.max_events=3"], "0:2")
+    out = tmp_path / "sw"
+    first = run_sweep(p, out, client)
+    assert (first.computed, first.errors) == (4, 2)
+    assert run_sweep(p, out, client).computed == 0
+    retried = run_sweep(p, out, client, retry_errors=True)
+    assert (retried.computed, retried.errors) == (2, 2)
+    assert len(rows_of(out)) == 4  # one row per realization
+
+
+def test_size_effect_plot_and_statistics_per_size(cluster, tmp_path):
+    _, client = cluster
+    p = plan(["specimen.height=8,16", "run.max_events=3"], "0:2")
+    out = tmp_path / "sw"
+    assert run_sweep(p, out, client).errors == 0
+    files = plot_summary(out)
+    assert [f.name for f in files] == [SCATTER_PNG, SIZE_EFFECT_PNG]
+    assert all(f.read_bytes().startswith(PNG) for f in files)
+    stats = statistics(rows_of(out))
+    assert [(v, n) for v, n, _, _ in stats] == [
+        ({"specimen.height": "8.0"}, 2),
+        ({"specimen.height": "16.0"}, 2),
+    ]
+
+
+def test_a_resume_cannot_mix_two_sweeps(cluster, tmp_path):
+    _, client = cluster
+    out = tmp_path / "sw"
+    run_sweep(plan(["run.max_events=2"], "0"), out, client)
+    with pytest.raises(RigidintError, match="columns of another sweep"):
+        run_sweep(plan(["notch.depth=2,4"], "0"), out, client)
+    other = Plan(load_scene(SCENE, ["material.ft=400"]), parse_sets(["run.max_events=2"]), (0,))
+    with pytest.raises(RigidintError, match=r"material\.ft was 355\.0, is 400\.0"):
+        run_sweep(other, out, client)
+
+
+def test_seed_lists_and_value_lists():
+    assert parse_seeds("0:4") == (0, 1, 2, 3)
+    assert parse_seeds("1,5,9:12") == (1, 5, 9, 10, 11)
+    assert parse_seeds("0:10:5") == (0, 5)
+    for bad, what in [("x", "not a seed list"), ("3:1", "no seeds"), ("1,1", "repeats")]:
+        with pytest.raises(RigidintError, match=what):
+            parse_seeds(bad)
+    assert split_values("[0.02, 0.1],[0.03,0.1]") == ["[0.02, 0.1]", "[0.03,0.1]"]
+    assert split_values("'a,b',c") == ["'a,b'", "c"]
+    assert parse_sets(["specimen.height=8,16.0", "particles.gradation=fuller"]) == {
+        "specimen.height": (8.0, 16.0),
+        "particles.gradation": ("fuller",),
+    }
+    assert parse_sets(["particles.gap=[0.02, 0.1],[0.03, 0.1]"])["particles.gap"] == (
+        [0.02, 0.1],
+        [0.03, 0.1],
+    )
+    for bad, what in [
+        (["specimen.hight=1"], "unknown key specimen.hight"),
+        (["particles.seed=1,2"], "use --seeds"),
+        (["specimen.height=8", "specimen.height=9"], "given twice"),
+        (["specimen.height=8,8.0"], "repeats a value"),
+        (["specimen.height"], "must be table.key=v1,v2"),
+    ]:
+        with pytest.raises(RigidintError, match=what):
+            parse_sets(bad)
+
+
+def test_bad_options_give_one_line(capsys, tmp_path):
+    argv = ["sweep", str(SCENE), "--seeds", "0:2", "--out", str(tmp_path / "sw")]
+    assert cli.main([*argv, "--set", "interfaces.bta=1.1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("rigidint: error: --set: unknown key interfaces.bta") and "\n" not in err
+    assert cli.main([*argv, "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"]) == 2
+    assert "--workers" in capsys.readouterr().err
+    assert not (tmp_path / "sw").exists()
+
+
+def test_the_solver_and_the_cli_import_without_dask_or_matplotlib():
+    code = (
+        "import sys, rigidint.cli, rigidint.sweep; rigidint.cli.parser(); "
+        "bad = [m for m in sys.modules if m.split('.')[0] in "
+        "('dask', 'distributed', 'matplotlib')]; assert not bad, bad"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
