@@ -1,4 +1,4 @@
-"""Downloads from the panel: the curve as CSV, the picture as SVG (built from the geometry) or PNG."""
+"""Downloads from the panel: the curve (CSV) and the picture (SVG from the geometry, or PNG)."""
 
 from __future__ import annotations
 

@@ -113,6 +113,25 @@ def energy_data(frame: Frame) -> tuple[np.ndarray, ...]:
     return w, Wf, rel, mark
 
 
+def nice_ceiling(x: float) -> float:
+    """The smallest of 1, 1.5, 2, 3, 5, 7.5 x 10^k at or above x (axis ranges change rarely)."""
+    if not x > 0:
+        return 1.0
+    e = 10.0 ** np.floor(np.log10(x))
+    for m in (1.0, 1.5, 2.0, 3.0, 5.0, 7.5, 10.0):
+        if m * e >= x * (1 - 1e-12):
+            return float(m * e)
+    return float(10 * e)
+
+
+def _scales(ymax: float) -> dict[str, vu.Scale]:
+    # a fixed y range: uPlot's auto range turns NaN (the gaps of the "shown" marker) into NaN
+    return {
+        "x": vu.Scale(time=False, auto=True),
+        "y": vu.Scale(auto=False, range=(0.0, ymax)),
+    }
+
+
 class Panel:
     def __init__(self, server: viser.ViserServer, sim: Simulation):
         self.server, self.sim = server, sim
@@ -148,7 +167,9 @@ class Panel:
                 ),
             ),
             title="Load P vs displacement w",
+            scales=_scales(1.0),
             aspect=1.6,
+            padding=(12, 24, 0, 0),
         )
         self.plot_E = gui.add_uplot(
             data=(np.zeros(1), np.zeros(1), np.zeros(1), np.full(1, np.nan)),
@@ -164,7 +185,9 @@ class Panel:
                 ),
             ),
             title="Fracture energy W_f and energy released vs w",
+            scales=_scales(1.0),
             aspect=1.6,
+            padding=(12, 24, 0, 0),
         )
         sc = sim.scene
         p = sc["particles"]
@@ -301,5 +324,11 @@ class Panel:
         key = (frame.generation, n, frame.shown)
         if key != self._last.get("plots"):
             self._last["plots"] = key
-            self.plot_P.data = curve_data(frame)
-            self.plot_E.data = energy_data(frame)
+            P = curve_data(frame)
+            E = energy_data(frame)
+            for plot, data, name in ((self.plot_P, P, "P"), (self.plot_E, E, "E")):
+                top = nice_ceiling(1.05 * max(float(np.nanmax(d)) for d in data[1:]))
+                if self._last.get(name) != top:
+                    self._last[name] = top
+                    plot.scales = _scales(top)
+                plot.data = data

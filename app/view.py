@@ -7,13 +7,15 @@ bottom edge, loaded top edge, notch).
 
 from __future__ import annotations
 
+import json
 import math
+import struct
 
 import numpy as np
 import trimesh
 import viser
 
-from .layers import BAND_WIDTH, COLORS, cell_vertex_colors, frame_segments, lift, srgb_to_linear
+from .layers import BAND_WIDTH, COLORS, cell_vertex_colors, frame_segments, lift
 from .simulation import Frame
 
 Z_BANDS, Z_CRACKS, Z_FRAME = 0.02, 0.03, 0.04
@@ -21,7 +23,9 @@ _EMPTY = np.zeros((1, 2, 3), np.float32)  # a degenerate stand-in for an empty l
 
 
 def _rgb(name: str) -> np.ndarray:
-    return srgb_to_linear(np.array(COLORS[name]))
+    # measured with viser 1.1.1 + Chromium: line colors reach the screen as given (sRGB), unlike
+    # the vertex colors of a GLB, which glTF defines as linear (see layers.cell_vertex_colors)
+    return np.array(COLORS[name], np.uint8)
 
 
 class View:
@@ -74,7 +78,7 @@ class View:
         sc.add_line_segments(
             "/frame/outline",
             lift(fs["outline"], Z_FRAME),
-            _rgb("left") // 2,
+            np.array((150, 150, 150), np.uint8),
             thickness=1.0,
             thickness_units="screen",
         )
@@ -120,8 +124,8 @@ class View:
             vertex_colors=cell_vertex_colors(cells, classes),
             process=False,
         )
-        self.cells = self.server.scene.add_mesh_trimesh(
-            "/cells", mesh, cast_shadow=False, receive_shadow=False
+        self.cells = self.server.scene.add_glb(
+            "/cells", unlit_glb(mesh), cast_shadow=False, receive_shadow=False
         )
         self.sent["cells"] += 1
 
@@ -134,3 +138,32 @@ class View:
         handle.points = pts
         handle.visible = bool(len(seg))
         self.sent["lines"] += 1
+
+
+def unlit_glb(mesh: trimesh.Trimesh) -> bytes:
+    """GLB of ``mesh`` with an unlit (KHR_materials_unlit) material: vertex colors shown as given.
+
+    trimesh writes vertex colors without a material, which viser lights (and darkens); the
+    unlit extension, which three.js reads, keeps the legend's colors on screen.
+    """
+    glb = mesh.export(file_type="glb")
+    n = struct.unpack_from("<I", glb, 12)[0]
+    doc = json.loads(glb[20 : 20 + n])
+    doc["materials"] = [
+        {
+            "pbrMetallicRoughness": {"metallicFactor": 0.0, "roughnessFactor": 1.0},
+            "doubleSided": True,
+            "extensions": {"KHR_materials_unlit": {}},
+        }
+    ]
+    for m in doc["meshes"]:
+        for prim in m["primitives"]:
+            prim["material"] = 0
+    doc["extensionsUsed"] = sorted({*doc.get("extensionsUsed", []), "KHR_materials_unlit"})
+    js = json.dumps(doc, separators=(",", ":")).encode()
+    js += b" " * (-len(js) % 4)
+    rest = glb[20 + n :]
+    total = 12 + 8 + len(js) + len(rest)
+    return (
+        struct.pack("<4sII", b"glTF", 2, total) + struct.pack("<I4s", len(js), b"JSON") + js + rest
+    )
