@@ -1,0 +1,203 @@
+"""The report: every figure written, the instants' rules, and the process-zone width."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from helpers import lattice_specimen
+
+from rigidint.cli import main
+from rigidint.events import Event
+from rigidint.fpz import cracks_to_separate, nan_stats, process_zone
+from rigidint.instants import pick_instants
+from rigidint.report import FIGURES, parse_seeds
+
+pytest.importorskip("matplotlib")
+
+SCENES = Path(__file__).resolve().parents[1] / "scenes"
+PAPER = SCENES / "paper1987.toml"
+
+
+def test_report_writes_every_figure_small(tmp_path, capsys):
+    out = tmp_path / "rep"
+    rc = main(
+        ["report", str(PAPER), "--out", str(out), "--set", "run.max_events=30", "--dpi", "40"]
+    )
+    assert rc == 0
+    for name in FIGURES:
+        for ext in ("png", "svg"):
+            f = out / f"{name}.{ext}"
+            assert f.stat().st_size > 1000, f
+    assert (out / "fig3a.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    num = json.loads((out / "report.json").read_text())
+    assert num["counts"]["events"] == 30
+    assert [i["number"] for i in num["instants"]] == [1, 2, 3, 4, 5]
+    # instant 1 is the peak, before its cracks; instant 5 the last event, after them
+    assert num["instants"][0]["P"] == pytest.approx(num["peak"]["P"])
+    assert num["instants"][4]["event"] == 30 and num["instants"][4]["state"] == "after"
+    md = (out / "report.md").read_text()
+    assert "Process-zone width" in md and "![fig8](fig8.png)" in md
+    assert "FPZ width / d_max" in capsys.readouterr().out
+    assert not list(tmp_path.glob(".rep.*"))  # the staging folder is gone
+
+
+def test_report_over_seeds_writes_the_study(tmp_path):
+    out = tmp_path / "rep"
+    rc = main(
+        [
+            "report",
+            str(PAPER),
+            "--out",
+            str(out),
+            "--set",
+            "run.max_events=40",
+            "--seeds",
+            "0:3",
+            "--dpi",
+            "40",
+        ]
+    )
+    assert rc == 0
+    rows = (out / "fpz_seeds.csv").read_text().splitlines()
+    assert rows[0].startswith("seed,") and [r.split(",")[0] for r in rows[1:]] == ["0", "1", "2"]
+    s = json.loads((out / "report.json").read_text())["seeds"]
+    assert s["seeds"] == [0, 1, 2]
+    assert (out / "fig9.png").exists()
+    w5 = [float(r.split(",")[-1]) for r in rows[1:]]
+    assert s["width_dmax_mean"][4] == pytest.approx(np.mean(w5))
+    assert s["width_dmax_std"][4] == pytest.approx(np.std(w5, ddof=1))
+
+
+def test_report_errors_leave_nothing(tmp_path, capsys):
+    out = tmp_path / "rep"
+    assert main(["report", str(PAPER), "--out", str(out), "--seeds", "x"]) == 2
+    assert "--seeds" in capsys.readouterr().err
+    assert not out.exists() and not list(tmp_path.iterdir())
+
+
+def test_full_paper_report_well_under_a_minute(tmp_path):
+    t0 = time.perf_counter()
+    assert main(["report", str(PAPER), "--out", str(tmp_path / "rep")]) == 0
+    assert time.perf_counter() - t0 < 60
+    num = json.loads((tmp_path / "rep" / "report.json").read_text())
+    # run to about 6x the peak displacement (the stop rule stops before the first event past it)
+    assert 4 < num["final"]["w_over_peak"] <= 6
+    assert num["final"]["energy_released"] > num["final"]["W_f"] > 0
+
+
+def test_parse_seeds():
+    assert parse_seeds("0:10") == list(range(10))
+    assert parse_seeds("3") == [3] and parse_seeds("1,4,7") == [1, 4, 7]
+
+
+# -- the instants ------------------------------------------------------------------------------
+
+
+def _history(P_peaks):
+    return [
+        Event(
+            index=k + 1,
+            w=1.0 + k,
+            P_peak=p,
+            P_after=0.95 * p,
+            cracked=(k,),
+            W_f=k,
+            energy_released=k,
+        )
+        for k, p in enumerate(P_peaks)
+    ]
+
+
+def test_instants_follow_the_rules():
+    # P_max at event 2; >= 90 % until event 4; <= 60 % first at 6; <= 20 % first at 8
+    ins = pick_instants(_history([50, 100, 95, 92, 70, 55, 30, 15, 20]))
+    assert [i.event for i in ins] == [2, 4, 6, 8, 9]
+    assert [i.before for i in ins] == [True, True, True, True, False]
+    assert all(i.reached for i in ins)
+    assert ins[0].P == 100 and ins[4].P == pytest.approx(0.95 * 20)
+
+
+def test_instants_fall_back_to_the_lowest_load():
+    # the load never goes below 60 % and 20 %: the lowest later events stand in, flagged
+    ins = pick_instants(_history([100, 95, 80, 70, 75, 65, 68]))
+    assert [i.event for i in ins] == [1, 2, 6, 6, 7]
+    assert [i.reached for i in ins] == [True, True, False, False, True]
+    assert pick_instants([]) == []
+
+
+# -- the process-zone width --------------------------------------------------------------------
+
+
+def _band(b, n=101, theta=0.0, origin=(3.0, 5.0)):
+    """n centers with offsets evenly spaced over [-b/2, b/2] across a line at angle theta.
+
+    Each offset o sits at the along-position of -o (|o| decides it), so offsets and positions
+    are uncorrelated: the least-squares line is exactly the band's center line.
+    """
+    off = np.linspace(-b / 2, b / 2, n)
+    s = 10.0 + 3.0 * np.abs(off)
+    e = np.array([np.cos(theta), np.sin(theta)])
+    nrm = np.array([-e[1], e[0]])
+    return np.asarray(origin) + s[:, None] * e + off[:, None] * nrm, e
+
+
+@pytest.mark.parametrize("theta", [0.0, 0.3, -1.1])
+def test_fpz_width_of_an_even_band(theta):
+    c, e = _band(2.0, theta=theta)
+    z = process_zone(c, d_max=0.5, along=tuple(e))
+    # 91 of 101 evenly spaced offsets span 90 gaps of b / 100: exactly 0.9 b
+    assert z.n == 101 and z.width == pytest.approx(1.8, rel=1e-9)
+    assert z.width_dmax == pytest.approx(3.6, rel=1e-9)
+    assert abs(z.direction @ e) == pytest.approx(1.0, abs=1e-12)
+    assert z.band[1] - z.band[0] == pytest.approx(z.width)
+
+
+def test_fpz_width_ignores_the_scattered_tenth():
+    rng = np.random.default_rng(7)
+    n_in, n_out, b = 1800, 200, 3.0
+    x = rng.uniform(0, 20, n_in + n_out)
+    y = np.concatenate(
+        [
+            8 + rng.uniform(-b / 2, b / 2, n_in),  # the band: 90 %
+            8 + np.where(np.arange(n_out) % 2, 1, -1) * rng.uniform(4, 7, n_out),  # far away
+        ]
+    )
+    z = process_zone(np.column_stack([x, y]), d_max=1.5)
+    # sampling error of the 90 % shortest interval of 2000 points: well under 5 %
+    assert z.width == pytest.approx(b, rel=0.05)
+    assert z.width_dmax == pytest.approx(2.0, rel=0.05)
+
+
+def test_fpz_needs_enough_cracks():
+    z = process_zone(np.zeros((4, 2)), d_max=1.0)
+    assert math.isnan(z.width) and math.isnan(z.width_dmax)
+
+
+def test_nan_stats():
+    a = np.array([[1.0, np.nan, np.nan], [3.0, 2.0, np.nan]])
+    m, s = nan_stats(a)
+    assert m[0] == 2 and s[0] == pytest.approx(np.sqrt(2)) and m[1] == 2
+    assert math.isnan(s[1]) and math.isnan(m[2])
+
+
+# -- the separation margin ---------------------------------------------------------------------
+
+
+def test_cracks_to_separate_a_lattice():
+    spec = lattice_specimen(8, 9)
+    none = np.zeros(spec.m, bool)
+    intact = cracks_to_separate(spec, none, none)
+    x = spec.packing.x
+    ymid = 0.5 * (x[:, 1].min() + x[:, 1].max()) + 0.01
+    crossing = (x[spec.i, 1] - ymid) * (x[spec.j, 1] - ymid) < 0
+    # a horizontal cut: the intact lattice needs exactly the interfaces that cross it
+    assert 0 < intact <= crossing.sum()
+    assert cracks_to_separate(spec, crossing, none) == 0
+    some = crossing.copy()
+    some[np.flatnonzero(crossing)[:3]] = False
+    assert 0 < cracks_to_separate(spec, some, none) <= 3
