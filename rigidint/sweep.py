@@ -74,24 +74,41 @@ Key = tuple[str, ...]  # the table cells of the --set values, then the seed
 
 
 @dataclass(frozen=True)
+class Axis:
+    """One ``--set``: a key (or keys that change together) and its steps, in the order given."""
+
+    keys: tuple[str, ...]  # "table.key", ...
+    steps: tuple[tuple[Any, ...], ...]  # one value per key at each step
+
+
+@dataclass(frozen=True)
 class Plan:
-    """What to run: the base scene, each ``--set`` key with its values, the seeds."""
+    """What to run: the base scene, the axes of the ``--set`` values, the seeds."""
 
     scene: Scene
-    params: dict[str, tuple[Any, ...]]  # "table.key" -> values, in the order given
+    axes: tuple[Axis, ...]
     seeds: tuple[int, ...]
 
     @property
+    def names(self) -> tuple[str, ...]:
+        """The ``--set`` keys: the first columns of the table."""
+        return tuple(k for ax in self.axes for k in ax.keys)
+
+    @property
     def columns(self) -> tuple[str, ...]:
-        return (*self.params, "seed", *RESULT_COLUMNS)
+        return (*self.names, "seed", *RESULT_COLUMNS)
+
+    def tasks(self) -> list[tuple[Params, int]]:
+        """The product of the axes (outer, in order) and the seeds (inner)."""
+        out = []
+        for combo in itertools.product(*(ax.steps for ax in self.axes)):
+            values = [v for step in combo for v in step]
+            params = dict(zip(self.names, values, strict=True))
+            out.extend((params, s) for s in self.seeds)
+        return out
 
     def keys(self) -> set[Key]:
         return {key_of(p, s) for p, s in self.tasks()}
-
-    def tasks(self) -> list[tuple[Params, int]]:
-        """The product of the parameter values (outer, in order) and the seeds (inner)."""
-        combos = itertools.product(*self.params.values())
-        return [(dict(zip(self.params, c, strict=True)), s) for c in combos for s in self.seeds]
 
 
 def key_of(params: Params, seed: int) -> Key:
@@ -100,7 +117,7 @@ def key_of(params: Params, seed: int) -> Key:
 
 def row_key(row: dict[str, str], plan: Plan) -> Key:
     """The key of a table row (its cells)."""
-    return tuple(row[c] for c in (*plan.params, "seed"))
+    return tuple(row[c] for c in (*plan.names, "seed"))
 
 
 def parse_seeds(text: str) -> tuple[int, ...]:
@@ -151,33 +168,56 @@ def split_values(text: str) -> list[str]:
     return parts
 
 
-def parse_sets(items: Iterable[str]) -> dict[str, tuple[Any, ...]]:
-    """``table.key=v1,v2,...`` strings -> {"table.key": (v1, v2, ...)}, values as TOML values."""
-    params: dict[str, tuple[Any, ...]] = {}
+def parse_sets(items: Iterable[str]) -> tuple[Axis, ...]:
+    """``--set`` strings -> axes; values are TOML values.
+
+    ``table.key=v1,v2,...`` sweeps one key; ``a.x+b.y=[x1,y1],[x2,y2]`` changes keys together
+    (e.g. a geometrically similar series: ``specimen.height+specimen.width+notch.depth``).
+    """
+    axes: list[Axis] = []
+    seen: set[str] = set()
     for item in items:
-        key, sep, text = item.partition("=")
-        key = key.strip()
+        lhs, sep, text = item.partition("=")
         if not sep or not text.strip():
             raise RigidintError(f"--set: {item!r} must be table.key=v1,v2,...")
-        table, _, name = key.partition(".")
-        if table not in SCHEMA:
-            raise RigidintError(f"--set: unknown table [{table}] (tables: {', '.join(SCHEMA)})")
-        if name not in SCHEMA[table]:
-            raise RigidintError(
-                f"--set: unknown key {key} (keys of [{table}]: {', '.join(SCHEMA[table])})"
-            )
-        if key == "particles.seed":
-            raise RigidintError("--set: particles.seed is what --seeds sweeps; use --seeds")
-        if key in params:
-            raise RigidintError(f"--set: {key} is given twice; list its values once, v1,v2,...")
-        floats = float in SCHEMA[table][name][0]
-        values = tuple(_canonical(parse_value(v), floats) for v in split_values(text))
-        if any(v == "" for v in values):
-            raise RigidintError(f"--set: {item!r} has an empty value")
-        if len({cell(v) for v in values}) != len(values):
+        keys = tuple(k.strip() for k in lhs.split("+"))
+        floats = [_check_key(k, seen) for k in keys]
+        steps = []
+        for raw in split_values(text):
+            if not raw:
+                raise RigidintError(f"--set: {item!r} has an empty value")
+            v = parse_value(raw)
+            if len(keys) == 1:
+                step = (v,)
+            elif isinstance(v, list) and len(v) == len(keys):
+                step = tuple(v)
+            else:
+                raise RigidintError(
+                    f"--set: {lhs} changes {len(keys)} keys together: each value must be a list "
+                    f"of {len(keys)}, e.g. [{', '.join(['1'] * len(keys))}]; got {raw}"
+                )
+            steps.append(tuple(_canonical(x, f) for x, f in zip(step, floats, strict=True)))
+        if len({tuple(cell(x) for x in st) for st in steps}) != len(steps):
             raise RigidintError(f"--set: {item!r} repeats a value")
-        params[key] = values
-    return params
+        axes.append(Axis(keys, tuple(steps)))
+    return tuple(axes)
+
+
+def _check_key(key: str, seen: set[str]) -> bool:
+    """Check a ``--set`` key; whether the scene holds floats there."""
+    table, _, name = key.partition(".")
+    if table not in SCHEMA:
+        raise RigidintError(f"--set: unknown table [{table}] (tables: {', '.join(SCHEMA)})")
+    if name not in SCHEMA[table]:
+        raise RigidintError(
+            f"--set: unknown key {key} (keys of [{table}]: {', '.join(SCHEMA[table])})"
+        )
+    if key == "particles.seed":
+        raise RigidintError("--set: particles.seed is what --seeds sweeps; use --seeds")
+    if key in seen:
+        raise RigidintError(f"--set: {key} is given twice; list its values once, v1,v2,...")
+    seen.add(key)
+    return float in SCHEMA[table][name][0]
 
 
 def _canonical(v: Any, floats: bool) -> Any:
@@ -275,7 +315,7 @@ class ResultTable:
     def __init__(self, out: Path, plan: Plan):
         self.path = out / RESULTS
         self.columns = plan.columns
-        self.nkeys = len(plan.params) + 1
+        self.nkeys = len(plan.names) + 1
         self.rows: dict[Key, dict[str, str]] = {}  # the last row of each key wins
         self._fh: Any = None
         if self.path.exists():
@@ -500,11 +540,21 @@ def read_results(path: str | Path) -> list[dict[str, str]]:
 
 
 def swept(rows: list[dict[str, str]]) -> list[str]:
-    """The ``--set`` columns that take more than one value among the rows."""
+    """The ``--set`` columns that take more than one value among the rows.
+
+    A column that follows an earlier one value for value (keys changed together) is left out.
+    """
     if not rows:
         return []
     names = list(rows[0])[: list(rows[0]).index("seed")]
-    return [n for n in names if len({r[n] for r in rows}) > 1]
+    out: list[str] = []
+    for n in names:
+        k = len({r[n] for r in rows})
+        if k > 1 and not any(
+            len({(r[m], r[n]) for r in rows}) == k == len({r[m] for r in rows}) for m in out
+        ):
+            out.append(n)
+    return out
 
 
 def statistics(rows: list[dict[str, str]]) -> list[tuple[dict[str, str], int, tuple, tuple]]:
@@ -679,7 +729,13 @@ def make_plan(args: argparse.Namespace) -> Plan:
     base = []
     if args.particles:
         base.append(f"particles.file={Path(args.particles).resolve().as_posix()!r}")
-    return Plan(load_scene(args.scene, base), parse_sets(args.overrides), parse_seeds(args.seeds))
+    plan = Plan(load_scene(args.scene, base), parse_sets(args.overrides), parse_seeds(args.seeds))
+    if plan.scene["particles"]["file"] and len(plan.seeds) > 1:
+        raise RigidintError(
+            f"--seeds: the particles come from a file ({plan.scene['particles']['file']}), so "
+            f"the {len(plan.seeds)} seeds would repeat one realization; give one seed"
+        )
+    return plan
 
 
 def main(args: argparse.Namespace) -> int:
@@ -703,7 +759,8 @@ def main(args: argparse.Namespace) -> int:
             file=sys.stderr,
             flush=True,
         )
-        line = _LinePrinter(time.perf_counter(), quiet=args.quiet)
+        shown = [ax.keys[0] for ax in plan.axes if len(ax.steps) > 1]
+        line = _LinePrinter(time.perf_counter(), shown, quiet=args.quiet)
         outcome = run_sweep(plan, out, client, retry_errors=args.retry_errors, on_row=line)
     finally:
         client.close()
@@ -743,14 +800,13 @@ def _connect(args: argparse.Namespace) -> tuple[Any, Any]:
 class _LinePrinter:
     """One line per finished task on stderr: values, seed, peak, W_f, time, progress."""
 
-    def __init__(self, t0: float, quiet: bool = False):
-        self.t0, self.quiet = t0, quiet
+    def __init__(self, t0: float, names: list[str], quiet: bool = False):
+        self.t0, self.names, self.quiet = t0, names, quiet
 
     def __call__(self, row: dict[str, Any], done: int, todo: int) -> None:
         if self.quiet:
             return
-        names = [k for k in row if "." in k]
-        label = " ".join(f"{k}={cell(row[k])}" for k in names)
+        label = " ".join(f"{k}={cell(row[k])}" for k in self.names)
         what = (
             f"peak {row['P_peak']:.5g} lbf at w = {row['w_peak']:.4g} in, W_f {row['W_f']:.4g}"
             if row["status"] == "ok"

@@ -170,7 +170,8 @@ def test_errors_are_skipped_on_resume_unless_retried(cluster, tmp_path):
 
 def test_size_effect_plot_and_statistics_per_size(cluster, tmp_path):
     _, client = cluster
-    p = plan(["specimen.height=8,16", "run.max_events=3"], "0:2")
+    similar = "specimen.height+specimen.width+notch.depth=[8,8,2],[16,16,4]"
+    p = plan(["particles.gradation=fuller", similar, "run.max_events=3"], "0:2")
     out = tmp_path / "sw"
     assert run_sweep(p, out, client).errors == 0
     files = plot_summary(out)
@@ -203,13 +204,22 @@ def test_seed_lists_and_value_lists():
             parse_seeds(bad)
     assert split_values("[0.02, 0.1],[0.03,0.1]") == ["[0.02, 0.1]", "[0.03,0.1]"]
     assert split_values("'a,b',c") == ["'a,b'", "c"]
-    assert parse_sets(["specimen.height=8,16.0", "particles.gradation=fuller"]) == {
-        "specimen.height": (8.0, 16.0),
-        "particles.gradation": ("fuller",),
-    }
-    assert parse_sets(["particles.gap=[0.02, 0.1],[0.03, 0.1]"])["particles.gap"] == (
-        [0.02, 0.1],
-        [0.03, 0.1],
+    height, gradation = parse_sets(["specimen.height=8,16.0", "particles.gradation=fuller"])
+    assert (height.keys, height.steps) == (("specimen.height",), ((8.0,), (16.0,)))
+    assert (gradation.keys, gradation.steps) == (("particles.gradation",), (("fuller",),))
+    (gap,) = parse_sets(["particles.gap=[0.02, 0.1],[0.03, 0.1]"])
+    assert gap.steps == (([0.02, 0.1],), ([0.03, 0.1],))
+    (similar,) = parse_sets(["specimen.height+specimen.width+notch.depth=[8,8,2],[16,16,4]"])
+    assert similar.keys == ("specimen.height", "specimen.width", "notch.depth")
+    assert similar.steps == ((8.0, 8.0, 2.0), (16.0, 16.0, 4.0))
+    p = plan(["specimen.height+specimen.width=[8,8],[16,16]", "run.max_events=1,2"], "0,1")
+    assert p.names == ("specimen.height", "specimen.width", "run.max_events")
+    tasks = p.tasks()
+    assert len(tasks) == 8 and len(p.keys()) == 8
+    assert tasks[0] == ({"specimen.height": 8.0, "specimen.width": 8.0, "run.max_events": 1}, 0)
+    assert tasks[-1] == (
+        {"specimen.height": 16.0, "specimen.width": 16.0, "run.max_events": 2},
+        1,
     )
     for bad, what in [
         (["specimen.hight=1"], "unknown key specimen.hight"),
@@ -217,6 +227,8 @@ def test_seed_lists_and_value_lists():
         (["specimen.height=8", "specimen.height=9"], "given twice"),
         (["specimen.height=8,8.0"], "repeats a value"),
         (["specimen.height"], "must be table.key=v1,v2"),
+        (["specimen.height+specimen.width=8,16"], "each value must be a list of 2"),
+        (["specimen.height+specimen.height=[8,8]"], "given twice"),
     ]:
         with pytest.raises(RigidintError, match=what):
             parse_sets(bad)
