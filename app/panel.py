@@ -136,7 +136,8 @@ class Panel:
     def __init__(self, server: viser.ViserServer, sim: Simulation):
         self.server, self.sim = server, sim
         gui = server.gui
-        gui.configure_theme(control_layout="fixed", control_width="large", show_logo=False)
+        gui.configure_theme(control_width="large", show_logo=False)
+        gui.main_panel.dock_right()
         self.status = gui.add_markdown("building the specimen ...")
         self._last: dict[str, Any] = {}
 
@@ -310,8 +311,12 @@ class Panel:
 
     # -- from the worker ---------------------------------------------------------------------
     def update(self, frame: Frame) -> None:
-        info = dict(frame.info, running=self.sim.info().get("running", False))
-        error = self.sim.info().get("error", "")
+        live = self.sim.info()
+        info = dict(frame.info, running=live.get("running", False))
+        error = live.get("error", "")
+        if live.get("reverts", 0) != self._last.get("reverts", 0):
+            self._last["reverts"] = live["reverts"]
+            self.sync_inputs()
         text = status_markdown(info, error)
         if text != self._last.get("status"):
             self.status.content = text
@@ -332,3 +337,18 @@ class Panel:
                     self._last[name] = top
                     plot.scales = _scales(top)
                 plot.data = data
+
+    def sync_inputs(self) -> None:
+        """Put the scene inputs back to the scene asked for (after a build that failed)."""
+        sc = self.sim.scene
+        for handle, k in (
+            (self.beta, "interfaces.beta"),
+            (self.notch, "notch.depth"),
+            (self.seed, "particles.seed"),
+            (self.gradation, "particles.gradation"),
+            (self.d_max, "particles.d_max"),
+            (self.d_min, "particles.d_min"),
+            (self.q, "particles.q"),
+        ):
+            if handle.value != sc.get(k):
+                handle.value = sc.get(k)  # its callback sees no change: nothing rebuilds

@@ -61,6 +61,8 @@ class Simulation:
         # -- guarded by _cv (written by callbacks and the worker) ---------------------------
         self._scene = scene  # the scene on screen (last one that built)
         self._pending: Scene | None = scene  # a scene to build next
+        self._requested = scene  # the newest scene asked for (built, being built or pending)
+        self._reverts = 0  # builds that failed, after which _requested went back to _scene
         self._reset = False
         self._running = autorun
         self._steps = 0  # single steps asked for
@@ -99,18 +101,18 @@ class Simulation:
     def update_scene(self, **dotted: Any) -> Scene:
         """Change ``{"table.key": value}`` of the newest scene; raises RigidintError if invalid."""
         with self._cv:
-            base = self._pending or self._scene
+            base = self._requested
             if all(base.get(k) == v for k, v in dotted.items()):
                 return base  # nothing changes: keep the run going
             scene = base.with_values(**dotted)
-            self._pending = scene
+            self._pending = self._requested = scene
             self._seq += 1
             self._cv.notify_all()
             return scene
 
     def request_scene(self, scene: Scene) -> None:
         """Build ``scene`` (only the stages it changes) and restart the run."""
-        self._command(_pending=scene)
+        self._command(_pending=scene, _requested=scene)
 
     def reset(self) -> None:
         """Back to event 0 of the same specimen."""
@@ -156,12 +158,12 @@ class Simulation:
     @property
     def scene(self) -> Scene:
         with self._cv:
-            return self._pending or self._scene
+            return self._requested
 
     def info(self) -> dict[str, Any]:
         """Counts, peak, shown state, timings, the last error: what the status shows."""
         with self._cv:
-            return dict(self._info, error=self._error, running=self._running)
+            return dict(self._info, error=self._error, running=self._running, reverts=self._reverts)
 
     def wait_idle(self, timeout: float = 10.0) -> bool:
         """Wait until every command so far is built, stepped and drawn (a run: until it ends)."""
@@ -267,14 +269,14 @@ class Simulation:
         t0 = time.perf_counter()
         try:
             spec = self.pipeline.specimen(scene)
-        except RigidintError as e:
+        except Exception as e:  # RigidintError, or a solver bug: it must not kill the worker
+            msg = str(e) if isinstance(e, RigidintError) else f"{type(e).__name__}: {e}"
             with self._cv:
-                self._error = str(e)
-            return False
-        except Exception as e:  # a solver bug must not kill the shared worker
-            with self._cv:
-                self._error = f"{type(e).__name__}: {e}"
-            return False
+                self._error = msg
+                if self._requested is scene:  # nothing newer asked: back to the scene on screen
+                    self._requested = self._scene
+                    self._reverts += 1
+            return True  # redraw: the status shows the error
         self._build_time = time.perf_counter() - t0
         with self._cv:
             self._scene, self._error = scene, ""

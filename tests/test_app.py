@@ -1,0 +1,196 @@
+"""The explorer's logic without a browser: build_app on a real viser server (port 0)."""
+
+from __future__ import annotations
+
+import json
+import struct
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+viser = pytest.importorskip("viser")
+
+from app import build_app  # noqa: E402
+from app.export import curve_csv, picture_svg  # noqa: E402
+from app.panel import curve_data, nice_ceiling  # noqa: E402
+from app.view import unlit_glb  # noqa: E402
+from rigidint.errors import RigidintError  # noqa: E402
+
+
+@pytest.fixture
+def app():
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    a = build_app(server, autorun=False)
+    assert a.sim.wait_idle(20)
+    yield a
+    a.close()
+    server.stop()
+
+
+def test_builds_the_paper_specimen_paused_at_event_0(app):
+    info = app.sim.info()
+    assert (info["particles"], info["interfaces"], info["events"]) == (264, 630, 0)
+    assert info["runs"] == {"packing": 1, "network": 1, "specimen": 1}
+    assert app.view.sent["cells"] == 1
+    assert app.server.get_port() > 0
+    assert "630 interfaces" in app.panel.status.content
+
+
+def test_step_adds_exactly_one_event_and_the_plots_get_it(app):
+    app.panel.step._impl.update_cb[0](None)  # what a click does
+    assert app.sim.wait_idle(10)
+    hist = app.sim.history()
+    assert len(hist) == 1
+    w, P, mark = app.panel.plot_P.data
+    assert len(w) == 3 and P[1] == pytest.approx(hist[0].P_peak)
+    assert P[2] == pytest.approx(hist[0].P_after)
+    assert np.isfinite(mark[1:]).all() and np.isnan(mark[0])  # the shown event is marked
+    assert (app.panel.event.max, app.panel.event.value) == (1, 1)
+    app.sim.step(2)
+    assert app.sim.wait_idle(10)
+    assert len(app.sim.history()) == 3
+    assert len(app.panel.plot_E.data[0]) == 4
+
+
+def test_beta_rebuilds_the_network_not_the_packing(app):
+    app.panel.beta.value = 1.3  # through the slider's callback, as a browser's change
+    assert app.sim.wait_idle(10)
+    info = app.sim.info()
+    assert info["runs"] == {"packing": 1, "network": 2, "specimen": 2}
+    assert info["interfaces"] != 630
+    assert f"{info['interfaces']} interfaces" in app.panel.status.content
+    assert app.view.sent["cells"] == 2  # new cells (they depend on beta)
+
+
+def test_notch_rebuilds_only_the_specimen_and_seed_everything(app):
+    app.panel.notch.value = 2.0
+    assert app.sim.wait_idle(10)
+    assert app.sim.info()["runs"] == {"packing": 1, "network": 1, "specimen": 2}
+    app.panel.seed.value = 3
+    assert app.sim.wait_idle(10)
+    assert app.sim.info()["runs"] == {"packing": 2, "network": 2, "specimen": 3}
+
+
+def test_invalid_value_is_refused_and_reverted(app):
+    with pytest.raises(RigidintError, match="d_min"):
+        app.sim.update_scene(**{"particles.d_min": 2.0})
+    app.panel.d_min.value = 1.5  # valid (d_max = 1.6)
+    assert app.sim.wait_idle(10)
+    app.panel.d_max.value = 1.0  # below d_min: refused
+    assert app.sim.wait_idle(10)
+    assert app.panel.d_max.value == app.sim.scene.get("particles.d_max") == 1.6
+    assert "d_min" in app.sim.info()["error"]
+    assert app.sim.scene.get("particles.d_min") == 1.5  # the valid change stays
+
+
+def test_a_scene_that_cannot_be_built_keeps_the_old_one(app):
+    app.sim.update_scene(**{"specimen.height": 1.0})  # valid values, but no specimen
+    assert app.sim.wait_idle(10)
+    info = app.sim.info()
+    assert "does not fit" in info["error"] and info["reverts"] == 1
+    assert app.sim.scene.get("specimen.height") == 16.0 and info["interfaces"] == 630
+    app.panel.beta.value = 1.3  # the next change builds on the scene on screen
+    assert app.sim.wait_idle(10)
+    assert not app.sim.info()["error"] and app.sim.info()["interfaces"] != 630
+
+
+def test_a_change_during_a_run_cancels_it_and_restarts(app):
+    app.sim.set_speed(50)
+    app.sim.run()
+    time.sleep(0.3)
+    gen = app.sim.info()["generation"]
+    assert 0 < len(app.sim.history()) < 40
+    app.panel.beta.value = 1.25
+    time.sleep(0.15)
+    info = app.sim.info()
+    assert info["generation"] == gen + 1 and info["running"] and not info["error"]
+    assert len(app.sim.history()) < 15  # restarted from event 0
+    app.sim.pause()
+    assert app.sim.wait_idle(10)
+
+
+def test_frames_are_throttled_while_every_event_is_computed(app):
+    app.sim.set_speed(0)  # as fast as the solver goes
+    f0 = app.sim.frames
+    t0 = time.perf_counter()
+    app.sim.run()
+    assert app.sim.wait_idle(60)
+    dt = time.perf_counter() - t0
+    info = app.sim.info()
+    assert info["finished"] and info["stop_reason"] == "w_max"
+    n = info["events"]
+    frames = app.sim.frames - f0
+    assert n > 50
+    assert frames <= dt * app.sim.fps + 3
+    assert app.panel.event.value == n  # the last frame shows the last event
+
+
+def test_show_any_computed_event(app):
+    app.sim.step(12)
+    assert app.sim.wait_idle(10)
+    hist = app.sim.history()
+    app.panel.event._impl.value = 5
+    app.sim.show(5)
+    assert app.sim.wait_idle(10)
+    f = app.sim.last_frame
+    assert f.shown == 5 and not app.sim.info()["running"]
+    assert f.state.cracked.sum() == sum(len(ev.cracked) for ev in hist[:5])
+    assert app.panel.plot_P.data[2][10] == pytest.approx(hist[4].P_after)
+    app.sim.reset()
+    assert app.sim.wait_idle(10)
+    assert len(app.sim.history()) == 0 and app.sim.last_frame.shown == 0
+
+
+def test_exports(app):
+    app.sim.step(8)
+    assert app.sim.wait_idle(10)
+    f = app.sim.last_frame
+    csv = curve_csv(f).decode().splitlines()
+    assert csv[0].startswith("event,w,P_peak,P_after") and len(csv) == 9
+    svg = ET.fromstring(picture_svg(f))
+    ns = "{http://www.w3.org/2000/svg}"
+    assert len(svg.findall(f".//{ns}polygon")) == sum(len(p) >= 3 for p in f.cells.polygons)
+    cracks = svg.find(f".//{ns}g[@id='cracks']")
+    assert len(cracks) == len(f.lines.cracks) > 0
+
+
+def test_cell_mesh_is_unlit_glb(app):
+    import trimesh
+
+    m = trimesh.Trimesh(vertices=np.eye(3), faces=[[0, 1, 2]], vertex_colors=[[255, 0, 0, 255]] * 3)
+    glb = unlit_glb(m)
+    assert glb[:4] == b"glTF" and struct.unpack_from("<I", glb, 8)[0] == len(glb)
+    n = struct.unpack_from("<I", glb, 12)[0]
+    doc = json.loads(glb[20 : 20 + n])
+    assert "KHR_materials_unlit" in doc["materials"][0]["extensions"]
+    trimesh.load(trimesh.util.wrap_as_stream(glb), file_type="glb")  # still a valid GLB
+
+
+def test_curve_helpers():
+    assert nice_ceiling(1432 * 1.05) == 2000.0 and nice_ceiling(0.0) == 1.0
+    assert nice_ceiling(3.0) == 3.0 and nice_ceiling(0.051) == 0.075
+
+    class F:
+        history = ()
+        shown = 0
+
+    w, P, mark = curve_data(F())  # type: ignore[arg-type]
+    assert w.tolist() == [0.0] and mark.tolist() == [0.0]
+
+
+def test_solver_does_not_import_the_app():
+    code = (
+        "import sys, rigidint.cli, rigidint.serve; "
+        "rigidint.cli.parser().parse_args(['serve', '--port', '0']); "
+        "print('app' in sys.modules, 'viser' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False"]
+    out = subprocess.run(
+        [sys.executable, "-m", "app", "--help"], capture_output=True, text=True, check=True
+    )
+    assert "--host" in out.stdout and "--port" in out.stdout
