@@ -54,6 +54,7 @@ RESULT_COLUMNS = (
     "W_f",
     "energy_released",
     "fpz_width",
+    "fpz_width_dmax",
     "width",
     "height",
     "thickness",
@@ -259,6 +260,7 @@ def realize(scene: Scene, params: Params, seed: int) -> dict[str, Any]:
             raise KeyboardInterrupt
         s = summary(sc, spec, eng, timings)
         c = s["counts"]
+        fpz = _process_zone(sc, spec, eng)
         row.update(
             generated=c["generated"],
             kept=c["kept"],
@@ -268,7 +270,8 @@ def realize(scene: Scene, params: Params, seed: int) -> dict[str, Any]:
             w_peak=s["peak"]["w"],
             W_f=s["final"]["W_f"],
             energy_released=s["final"]["energy_released"],
-            fpz_width=_fpz_width(spec, eng),
+            fpz_width=fpz[0],
+            fpz_width_dmax=fpz[1],
             width=s["specimen"]["width"],
             height=s["specimen"]["height"],
             thickness=sc["specimen"]["thickness"],
@@ -282,22 +285,21 @@ def realize(scene: Scene, params: Params, seed: int) -> dict[str, Any]:
     return row
 
 
-def _fpz_width(spec: Any, eng: Any) -> float | None:
-    """The process-zone width from ``rigidint.fpz`` where that exists; None (empty) otherwise."""
+def _process_zone(scene: Scene, spec: Any, eng: Any) -> tuple[float | None, float | None]:
+    """(width in in, width / d_max) of the final state's process zone, as ``rigidint report``
+    measures it at instant 5 (``rigidint.fpz``); empty where that is missing or undefined."""
     try:
-        from . import fpz  # type: ignore[attr-defined]
-    except Exception:
-        return None
-    fn = getattr(fpz, "process_zone_width", None) or getattr(fpz, "fpz_width", None)
-    if fn is None:
-        return None
-    for call in (lambda: fn(spec, eng.history), lambda: fn(eng)):
-        try:
-            value = float(call())
-        except Exception:
-            continue
-        return value if math.isfinite(value) else None
-    return None
+        from . import fpz
+
+        cracked = eng.masks_at(len(eng.history))[0]
+        d_max = fpz.largest_diameter(scene, spec)
+        zone = fpz.process_zone(fpz.cracked_centers(spec, cracked), d_max)
+        width, width_dmax = float(zone.width), float(zone.width_dmax)
+    except Exception:  # no fpz module yet, or another interface: the columns stay empty
+        return None, None
+    if not math.isfinite(width):  # too few cracks for a band
+        return None, None
+    return width, width_dmax
 
 
 def _message(e: BaseException) -> str:
@@ -557,31 +559,59 @@ def swept(rows: list[dict[str, str]]) -> list[str]:
     return out
 
 
-def statistics(rows: list[dict[str, str]]) -> list[tuple[dict[str, str], int, tuple, tuple]]:
-    """Per combination of the swept values: (values, n, (mean, std) P_peak, (mean, std) W_f).
+#: what the summary reports: column -> (label, unit)
+QUANTITIES = {
+    "P_peak": ("peak load P", "lbf"),
+    "W_f": ("W_f", "lbf in"),
+    "fpz_width_dmax": ("process-zone width", "d_max"),
+}
 
-    Over the rows with status ok; std is the sample standard deviation (n - 1).
-    """
+
+def column(rows: list[dict[str, str]], name: str) -> Any:
+    """(n,) float array of a result column; NaN where the cell is empty."""
     import numpy as np
 
+    return np.array([float(r[name]) if r[name] else np.nan for r in rows])
+
+
+def mean_std(a: Any) -> tuple[float, float, int]:
+    """(mean, sample std with n - 1, n) over the finite entries; NaN where undefined."""
+    import numpy as np
+
+    a = a[np.isfinite(a)]
+    n = len(a)
+    mean = float(a.mean()) if n else math.nan
+    return mean, float(a.std(ddof=1)) if n > 1 else math.nan, n
+
+
+def statistics(
+    rows: list[dict[str, str]],
+) -> list[tuple[dict[str, str], int, dict[str, tuple[float, float, int]]]]:
+    """Per combination of the swept values: (values, n ok, {column: (mean, std, n)}).
+
+    Over the rows with status ok, for each of QUANTITIES; std is the sample standard deviation.
+    """
     names = swept(rows)
-    ok = [r for r in rows if r["status"] == "ok"]
     groups: dict[tuple, list[dict[str, str]]] = {}
-    for r in ok:
-        groups.setdefault(tuple(r[n] for n in names), []).append(r)
-    out = []
-    for k in sorted(groups, key=_sort_key):
-        g = groups[k]
-        ms = []
-        for col in ("P_peak", "W_f"):
-            a = np.array([float(r[col]) for r in g])
-            ms.append((float(a.mean()), float(a.std(ddof=1)) if len(a) > 1 else 0.0))
-        out.append((dict(zip(names, k, strict=True)), len(g), ms[0], ms[1]))
-    return out
+    for r in rows:
+        if r["status"] == "ok":
+            groups.setdefault(tuple(r[n] for n in names), []).append(r)
+    return [
+        (
+            dict(zip(names, k, strict=True)),
+            len(groups[k]),
+            {q: mean_std(column(groups[k], q)) for q in QUANTITIES},
+        )
+        for k in sorted(groups, key=_sort_key)
+    ]
 
 
 def plot_summary(out: str | Path) -> list[Path]:
-    """PNGs in ``out`` from its results.csv: the scatter, and the size effect if size is swept."""
+    """PNGs in ``out`` from its results.csv: the scatter, and the size effect if size is swept.
+
+    Scatter of each of QUANTITIES (the process-zone width where measured) against each swept
+    value with mean ± std per value, or against the seed with histograms if nothing is swept.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -592,51 +622,59 @@ def plot_summary(out: str | Path) -> list[Path]:
     rows = [r for r in read_results(out / RESULTS) if r["status"] == "ok"]
     if not rows:
         return []
-    P = np.array([float(r["P_peak"]) for r in rows])
-    Wf = np.array([float(r["W_f"]) for r in rows])
     names = swept(rows)
-    quantities = (("P_peak", "peak load P (lbf)", P), ("W_f", "W_f (lbf in)", Wf))
-    files = []
+    ys = {q: column(rows, q) for q in QUANTITIES}
+    ys = {q: y for q, y in ys.items() if np.isfinite(y).any()}
+    labels = {q: f"{QUANTITIES[q][0]} ({QUANTITIES[q][1]})" for q in ys}
     title = f"{len(rows)} realizations"
     if (out / MANIFEST).exists():
         scene_title = json.loads((out / MANIFEST).read_text(encoding="utf-8")).get("title")
         title = f"{scene_title}\n{title}" if scene_title else title
+    nq = len(ys)
     if names:
-        fig, axes = plt.subplots(len(names), 2, figsize=(10, 3.6 * len(names)), squeeze=False)
+        fig, axes = plt.subplots(len(names), nq, figsize=(5 * nq, 3.6 * len(names)), squeeze=False)
         for ax_row, name in zip(axes, names, strict=True):
             x, ticks = _positions([r[name] for r in rows])
             jitter = (np.random.default_rng(0).random(len(rows)) - 0.5) * 0.02 * _span(x)
-            for ax, (_, label, y) in zip(ax_row, quantities, strict=True):
+            for ax, (q, y) in zip(ax_row, ys.items(), strict=True):
                 ax.scatter(x + jitter, y, s=12, alpha=0.5, label="realizations")
                 xs = np.unique(x)
-                mean = np.array([y[x == v].mean() for v in xs])
-                std = np.array([y[x == v].std(ddof=1) if (x == v).sum() > 1 else 0 for v in xs])
-                ax.errorbar(xs, mean, std, fmt="o-", color="k", capsize=4, label="mean ± std")
+                ms = np.array([mean_std(y[x == v])[:2] for v in xs])
+                ax.errorbar(
+                    xs,
+                    ms[:, 0],
+                    np.nan_to_num(ms[:, 1]),
+                    fmt="o-",
+                    color="k",
+                    capsize=4,
+                    label="mean ± std",
+                )
                 ax.set_xlabel(name)
-                ax.set_ylabel(label)
+                ax.set_ylabel(labels[q])
                 if ticks:
                     ax.set_xticks(range(len(ticks)), ticks)
                 ax.grid(alpha=0.3)
             ax_row[0].legend(fontsize=8)
     else:
         seeds = np.array([int(r["seed"]) for r in rows])
-        fig, axes = plt.subplots(2, 2, figsize=(10, 7))
-        for col, (_, label, y) in enumerate(quantities):
-            m, s = y.mean(), y.std(ddof=1) if len(y) > 1 else 0.0
+        fig, axes = plt.subplots(2, nq, figsize=(5 * nq, 7), squeeze=False)
+        for col, (q, y) in enumerate(ys.items()):
+            m, sd, n = mean_std(y)
             axes[0, col].scatter(seeds, y, s=12)
             axes[0, col].axhline(m, color="k", lw=1)
             axes[0, col].set_xlabel("seed")
-            axes[0, col].set_ylabel(label)
-            axes[0, col].set_title(f"mean {m:.4g} ± {s:.3g} (std)", fontsize=10)
+            axes[0, col].set_ylabel(labels[q])
+            axes[0, col].set_title(f"mean {m:.4g} ± {sd:.3g} (std, n = {n})", fontsize=10)
             axes[0, col].grid(alpha=0.3)
-            axes[1, col].hist(y, bins=max(5, int(np.sqrt(len(y)))), edgecolor="k")
+            finite = y[np.isfinite(y)]
+            axes[1, col].hist(finite, bins=max(5, int(np.sqrt(len(finite)))), edgecolor="k")
             axes[1, col].axvline(m, color="k", lw=1)
-            axes[1, col].set_xlabel(label)
+            axes[1, col].set_xlabel(labels[q])
             axes[1, col].set_ylabel("realizations")
     fig.suptitle(title)
     fig.tight_layout()
-    files.append(out / SCATTER_PNG)
-    fig.savefig(files[-1], dpi=110)
+    files = [out / SCATTER_PNG]
+    fig.savefig(files[0], dpi=110)
     plt.close(fig)
 
     size = next((n for n in ("specimen.height", "specimen.width") if n in names), None)
@@ -775,9 +813,15 @@ def main(args: argparse.Namespace) -> int:
         f"{outcome.errors} failed, of {outcome.total}; {wall:.1f} s wall (cluster included)"
         + (" (interrupted: run the same command to resume)" if outcome.interrupted else "")
     )
-    for values, n, (pm, ps), (wm, ws) in statistics(rows):
+    for values, n, stats in statistics(rows):
         label = " ".join(f"{k}={v}" for k, v in values.items()) or "all"
-        print(f"  {label}: n = {n}, P_peak = {pm:.5g} ± {ps:.3g} lbf, W_f = {wm:.5g} ± {ws:.3g}")
+        parts = [
+            f"{QUANTITIES[q][0]} {m:.5g} ± {sd:.3g} {QUANTITIES[q][1]}"
+            + (f" (n = {k})" if k != n else "")
+            for q, (m, sd, k) in stats.items()
+            if k
+        ]
+        print(f"  {label}: n = {n}, " + ", ".join(parts))
     for f in plots:
         print(f"  plot: {f}")
     if outcome.interrupted:

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from rigidint import cli
+from rigidint import cli, fpz
 from rigidint.errors import RigidintError
 from rigidint.scene import load_scene
 from rigidint.sweep import (
@@ -83,6 +83,10 @@ def test_sweep_on_a_local_cluster_reproduces_single_runs(cluster, tmp_path, caps
     assert float(r["W_f"]) == pytest.approx(s["final"]["W_f"], rel=1e-9)
     assert float(r["energy_released"]) == pytest.approx(s["final"]["energy_released"], rel=1e-9)
     assert float(r["width"]) == pytest.approx(s["specimen"]["width"], rel=1e-12)
+    # the process-zone width is the one `rigidint report --seeds` gives at the final instant
+    study = fpz.seed_study(scene, [2], fractions=(fpz.FRACTION,))
+    assert float(r["fpz_width_dmax"]) == pytest.approx(study.width_dmax[0, -1], rel=1e-9)
+    assert float(r["fpz_width"]) == pytest.approx(float(r["fpz_width_dmax"]) * 1.6, rel=1e-12)
     assert (out / SCATTER_PNG).read_bytes().startswith(PNG)
     assert not (out / SIZE_EFFECT_PNG).exists()
 
@@ -178,7 +182,7 @@ def test_size_effect_plot_and_statistics_per_size(cluster, tmp_path):
     assert [f.name for f in files] == [SCATTER_PNG, SIZE_EFFECT_PNG]
     assert all(f.read_bytes().startswith(PNG) for f in files)
     stats = statistics(rows_of(out))
-    assert [(v, n) for v, n, _, _ in stats] == [
+    assert [(v, n) for v, n, _ in stats] == [
         ({"specimen.height": "8.0"}, 2),
         ({"specimen.height": "16.0"}, 2),
     ]
