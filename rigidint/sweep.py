@@ -832,13 +832,43 @@ def main(args: argparse.Namespace) -> int:
 def _connect(args: argparse.Namespace) -> tuple[Any, Any]:
     from distributed import Client
 
-    if args.scheduler:
-        try:
-            return Client(args.scheduler, timeout="10s"), None
-        except (OSError, TimeoutError) as e:
-            raise RigidintError(f"--scheduler: cannot reach {args.scheduler}: {e}") from None
-    cluster = local_cluster(args.workers)
-    return Client(cluster), cluster
+    if not args.scheduler:
+        cluster = local_cluster(args.workers)
+        return Client(cluster), cluster
+    try:
+        client = Client(args.scheduler, timeout="10s")
+    except (OSError, TimeoutError) as e:
+        raise RigidintError(f"--scheduler: cannot reach {args.scheduler}: {e}") from None
+    try:
+        check_workers(client)
+    except BaseException:
+        client.close()
+        raise
+    return client, None
+
+
+def check_workers(client: Any) -> None:
+    """The workers that are there run this rigidint version (they import it to run a task)."""
+    if not client.scheduler_info()["workers"]:
+        print(
+            f"sweep: no workers yet at {client.scheduler.address}; waiting for "
+            "`dask worker` to join",
+            file=sys.stderr,
+            flush=True,
+        )
+        return
+    found = client.run(_rigidint_version, on_error="return")
+    for worker, v in found.items():
+        if v != __version__:
+            what = f"rigidint {v}" if isinstance(v, str) else f"no rigidint ({_message(v)})"
+            raise RigidintError(
+                f"--scheduler: worker {worker} has {what}, this machine rigidint {__version__}; "
+                "install the same rigidint where the workers run"
+            )
+
+
+def _rigidint_version() -> str:
+    return __version__
 
 
 class _LinePrinter:

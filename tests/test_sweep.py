@@ -255,3 +255,13 @@ def test_the_solver_and_the_cli_import_without_dask_or_matplotlib():
         "('dask', 'distributed', 'matplotlib')]; assert not bad, bad"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_workers_with_another_rigidint_are_refused(cluster, monkeypatch):
+    from rigidint import sweep
+
+    _, client = cluster
+    sweep.check_workers(client)  # the same version: fine
+    monkeypatch.setattr(sweep, "__version__", "9.9")
+    with pytest.raises(RigidintError, match="install the same rigidint"):
+        sweep.check_workers(client)
