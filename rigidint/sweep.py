@@ -746,7 +746,10 @@ def add_parser(sub: Any) -> None:
     _scene_args(p)
     opt = p._option_string_actions["--set"]
     opt.metavar = "table.key=v1,v2,..."
-    opt.help = "sweep a scene value over a comma list (repeatable: the product is run)"
+    opt.help = (
+        "sweep a scene value over a comma list; a.x+b.y=[x1,y1],[x2,y2] changes keys together "
+        "(repeatable: the product is run)"
+    )
     p.add_argument(
         "--seeds", required=True, help="seeds: start:stop (stop excluded, e.g. 0:100) or a,b,c"
     )
