@@ -435,7 +435,7 @@ class Outcome:
     total: int  # tasks in the plan
     skipped: int  # already in DIR
     computed: int  # rows written by this run
-    errors: int  # rows of this plan with status error (this run or before)
+    errors: int  # rows of this plan that are not ok (error or lost; this run or before)
     interrupted: bool
 
 
