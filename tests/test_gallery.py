@@ -28,7 +28,13 @@ ALL = sorted(p.name for p in SCENES.glob("*.toml"))
 SMALL_EVENTS = 25
 #: scenes too big for the suite run on a smaller specimen of the same material and gradation
 SMALL = {
-    "fuller_large.toml": ["specimen.width=12.0", "specimen.height=12.0", "notch.depth=3.0"],
+    # a smaller box packs less densely near its walls: 0.76 fills 12 x 12 in (0.78 does not fit)
+    "fuller_large.toml": [
+        "specimen.width=12.0",
+        "specimen.height=12.0",
+        "notch.depth=3.0",
+        "particles.aggregate_fraction=0.76",
+    ],
 }
 
 
@@ -74,12 +80,18 @@ def test_scene_runs_small(name):
     assert eng.peak[0] == max(ev.P_peak for ev in events)
     if sc["notch"]["depth"] == 0:
         assert not spec.cut.any()
+    # the packing fills the specimen (it advances from the left edge until the discs run out:
+    # too low an aggregate_fraction leaves the right part empty)
+    p = spec.packing
+    assert (p.x[:, 0] + p.r).max() > p.width - 2 * p.r.max()
+    assert (p.x[:, 1] + p.r).max() > p.height - 2 * p.r.max()
 
 
 def test_fuller_large_is_about_ten_thousand_particles():
     sc = load_scene(SCENES / "fuller_large.toml")
     p = make_packing(sc)
     assert 9000 <= p.n <= 11000
+    assert (p.x[:, 0] + p.r).max() > p.width - 2 * p.r.max()  # filled to the right edge
     assert p.area_fractions()["all"] == pytest.approx(
         sc["particles"]["aggregate_fraction"], abs=0.01
     )
