@@ -1,0 +1,200 @@
+"""The explorer in a real headless Chromium (Debian's, through playwright; see VISER.md)."""
+
+from __future__ import annotations
+
+import io
+import re
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("viser")
+sync_api = pytest.importorskip("playwright.sync_api")
+
+import viser  # noqa: E402
+
+from app import build_app  # noqa: E402
+
+pytestmark = pytest.mark.browser
+
+CHROMIUM = "/usr/bin/chromium"
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+]
+HIDE_NOTICES = ".mantine-Notifications-root{display:none !important}"
+CELL_RGB = np.array([211, 202, 180])  # a carrying particle's cell, as measured on screen
+SCREENSHOT = Path(__file__).resolve().parent.parent / "docs" / "explorer.png"
+
+
+@pytest.fixture(scope="module")
+def browser():
+    if not Path(CHROMIUM).exists():
+        pytest.fail(f"{CHROMIUM} missing: apt-get install chromium (.ci/run does)")
+    with sync_api.sync_playwright() as pw, tempfile.TemporaryDirectory() as tmp:
+        ctx = pw.chromium.launch_persistent_context(
+            tmp,
+            executable_path=CHROMIUM,
+            args=FLAGS,
+            headless=True,
+            viewport={"width": 1400, "height": 900},
+        )
+        yield ctx
+        ctx.close()
+
+
+@pytest.fixture
+def app():
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    a = build_app(server, autorun=False)
+    assert a.sim.wait_idle(20)
+    yield a
+    a.close()
+    server.stop()
+
+
+def open_page(browser, app):
+    page = browser.new_page()
+    page.goto(f"http://127.0.0.1:{app.server.get_port()}")
+    page.get_by_role("button", name="Step").wait_for(timeout=15000)
+    page.add_style_tag(content=HIDE_NOTICES)
+    page.wait_for_function(
+        """() => {
+            const cs = [...document.querySelectorAll('canvas')];
+            const c = cs.sort((a, b) => b.width * b.height - a.width * a.height)[0];
+            for (let e = c; e; e = e.parentElement)
+                if (parseFloat(getComputedStyle(e).opacity) < 1) return false;
+            return c.width > 100;
+        }""",
+        timeout=15000,
+    )
+    return page
+
+
+def canvas_rgb(page) -> np.ndarray:
+    """The largest canvas (the 3D view) as an (H, W, 3) image."""
+    import imageio.v3 as iio
+
+    canvases = page.locator("canvas")
+    sizes = [canvases.nth(k).evaluate("c => c.width * c.height") for k in range(canvases.count())]
+    png = canvases.nth(int(np.argmax(sizes))).screenshot()
+    return iio.imread(io.BytesIO(png))[..., :3].astype(int)
+
+
+def cell_fraction(img: np.ndarray) -> float:
+    return float((np.abs(img - CELL_RGB).max(axis=-1) < 24).mean())
+
+
+def status(page) -> str:
+    return page.locator("p").filter(has_text=re.compile(r"\d+ interfaces")).first.inner_text()
+
+
+def interfaces(text: str) -> int:
+    return int(re.search(r"(\d+) interfaces", text).group(1))
+
+
+def wait_status(page, pattern, timeout: float = 10.0) -> str:
+    """The status text once it matches ``pattern`` (a regex or a predicate), or at the timeout."""
+    ok = pattern if callable(pattern) else (lambda t: re.search(pattern, t))
+    end = time.monotonic() + timeout
+    while True:
+        text = status(page)
+        if ok(text) or time.monotonic() > end:
+            return text
+        time.sleep(0.1)
+
+
+def number_input(page, label: str):
+    return page.locator(
+        f"xpath=//label[text()='{label}']/ancestor::div"
+        "[.//input[contains(@class,'mantine-NumberInput-input')]][1]"
+        "//input[contains(@class,'mantine-NumberInput-input')]"
+    ).first
+
+
+def settle(page, seconds: float = 0.6) -> None:
+    page.wait_for_timeout(seconds * 1000)  # SwiftShader draws the last update
+
+
+def test_page_shows_the_particles_and_the_status(browser, app):
+    app.sim.step(40)  # something to look at in the screenshot
+    assert app.sim.wait_idle(10)
+    page = open_page(browser, app)
+    assert re.search(r"264 particles.*630 interfaces", wait_status(page, "40 events"), re.S)
+    settle(page)
+    img = canvas_rgb(page)
+    assert cell_fraction(img) > 0.25  # the cells cover a good part of the view
+    red = (img[..., 0] > 180) & (img[..., 1] < 60) & (img[..., 2] < 60)
+    assert red.sum() > 50  # the >= 80 % band is drawn
+    SCREENSHOT.parent.mkdir(exist_ok=True)
+    page.screenshot(path=str(SCREENSHOT))
+    page.close()
+
+
+def test_beta_changes_the_interface_count_and_the_picture(browser, app):
+    page = open_page(browser, app)
+    settle(page)
+    before = canvas_rgb(page)
+    box = number_input(page, "beta")
+    box.fill("1.35")
+    box.press("Enter")
+    n = interfaces(wait_status(page, lambda t: interfaces(t) != 630))
+    assert n != 630 and n == app.sim.info()["interfaces"]
+    assert app.sim.info()["runs"]["packing"] == 1  # beta does not repack
+    settle(page)
+    after = canvas_rgb(page)
+    assert np.abs(after - before).max(axis=-1).astype(bool).mean() > 0.01
+    page.close()
+
+
+def test_step_adds_exactly_one_event_and_the_plots_get_it(browser, app):
+    page = open_page(browser, app)
+    plot = page.locator(".uplot", has_text="Load P vs displacement w").first
+    plot.scroll_into_view_if_needed()
+    settle(page, 0.3)
+    before = plot.screenshot()
+    page.get_by_role("button", name="Step").click()
+    text = wait_status(page, r"\b1 events")
+    assert re.search(r"\b1 events", text)
+    assert app.sim.wait_idle(10)
+    assert len(app.sim.history()) == 1
+    assert len(app.panel.plot_P.data[0]) == 3
+    assert number_input(page, "Event").input_value() == "1"
+    settle(page, 0.3)
+    assert plot.screenshot() != before  # the curve now has its first secant
+    page.close()
+
+
+def test_a_second_browser_sees_the_same_state_and_may_leave(browser, app):
+    a = open_page(browser, app)
+    b = open_page(browser, app)
+    for _ in range(2):
+        a.get_by_role("button", name="Step").click()
+        wait_status(a, r"events")
+    assert re.search(r"\b2 events", wait_status(b, r"\b2 events"))
+    assert number_input(b, "Event").input_value() == "2"
+    box = number_input(b, "Notch depth (in)")
+    box.fill("2")
+    box.press("Enter")
+    wait_status(a, r"\b0 events")
+    assert number_input(a, "Notch depth (in)").input_value() == "2"
+    assert app.sim.info()["runs"] == {"packing": 1, "network": 1, "specimen": 2}
+    app.sim.set_speed(0)
+    a.get_by_role("button", name="Run").click()
+    b.close()  # leaves mid-run
+    assert app.sim.wait_idle(30)
+    assert app.sim.info()["finished"] and not app.sim.info()["error"]
+    assert re.search(r"finished", wait_status(a, "finished"))
+    assert len(app.server.get_clients()) == 1
+    a.close()
