@@ -184,6 +184,8 @@ class SeedStudy:
     to_separate: np.ndarray  # (n_seeds,) int: cracks_to_separate at instant 5
     events: np.ndarray  # (n_seeds,) int
     final_by_fraction: dict[float, np.ndarray]  # band fraction -> (n_seeds,) width / d_max at 5
+    w_over_peak: np.ndarray  # (n_seeds, 5): w at instants 1..5 / w at peak
+    P_over_max: np.ndarray  # (n_seeds, 5): P at instants 1..5 / P_max
 
     def mean(self) -> np.ndarray:
         """(5,) mean width / d_max per instant over the seeds where it is defined."""
@@ -218,7 +220,7 @@ def seed_study(
 
     ``fractions``: band fractions at which the instant-5 width is also measured.
     """
-    widths, peaks, finals, seps, nev = [], [], [], [], []
+    widths, peaks, finals, seps, nev, ws, Ps = [], [], [], [], [], [], []
     by_frac: dict[float, list[float]] = {float(f): [] for f in fractions}
     for s in seeds:
         sc = scene.with_values(**{"particles.seed": int(s)})
@@ -239,6 +241,9 @@ def seed_study(
         finals.append(zs[-1].instant.P / eng.peak[0] if zs else math.nan)
         seps.append(zs[-1].to_separate if zs else -1)
         nev.append(len(eng.history))
+        pad = [math.nan] * (5 - len(zs))
+        ws.append([z.instant.w / eng.peak[1] for z in zs] + pad)
+        Ps.append([z.instant.P / eng.peak[0] for z in zs] + pad)
     return SeedStudy(
         seeds=tuple(int(s) for s in seeds),
         width_dmax=np.array(widths, float).reshape(-1, 5),
@@ -247,4 +252,6 @@ def seed_study(
         to_separate=np.array(seps, int),
         events=np.array(nev, int),
         final_by_fraction={f: np.array(v) for f, v in by_frac.items()},
+        w_over_peak=np.array(ws, float).reshape(-1, 5),
+        P_over_max=np.array(Ps, float).reshape(-1, 5),
     )

@@ -404,6 +404,10 @@ def summarize(res: RunResult, study: SeedStudy | None = None) -> dict[str, Any]:
             "width_dmax_mean": study.mean().tolist(),
             "width_dmax_std": study.std().tolist(),
             "width_defined_in": study.count().tolist(),
+            "w_over_peak_mean": nan_stats(study.w_over_peak)[0].tolist(),
+            "w_over_peak_std": nan_stats(study.w_over_peak)[1].tolist(),
+            "P_over_max_mean": nan_stats(study.P_over_max)[0].tolist(),
+            "P_over_max_std": nan_stats(study.P_over_max)[1].tolist(),
             "P_peak_mean": float(np.mean(study.P_peak)),
             "P_peak_std": float(np.std(study.P_peak, ddof=1)) if len(study.seeds) > 1 else None,
             "P5_over_Pmax": study.P_final_ratio.tolist(),
@@ -419,6 +423,10 @@ def summarize(res: RunResult, study: SeedStudy | None = None) -> dict[str, Any]:
 
 def _f(v: float, fmt: str = ".3g") -> str:
     return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
+
+
+def _pm(mean, std) -> str:
+    return " | ".join(f"{_f(m, '.2f')} ± {_f(sd, '.2f')}" for m, sd in zip(mean, std, strict=True))
 
 
 def markdown(num: dict[str, Any], files: list[str]) -> str:
@@ -489,6 +497,8 @@ def markdown(num: dict[str, Any], files: list[str]) -> str:
             + " |",
             "| s.d. | " + " | ".join(_f(v, ".2f") for v in s["width_dmax_std"]) + " |",
             "| seeds with a width | " + " | ".join(str(v) for v in s["width_defined_in"]) + " |",
+            "| w / w_peak | " + _pm(s["w_over_peak_mean"], s["w_over_peak_std"]) + " |",
+            "| P / P_max | " + _pm(s["P_over_max_mean"], s["P_over_max_std"]) + " |",
             "",
             f"Peak load {s['P_peak_mean']:.0f} ± {_f(s['P_peak_std'], '.0f')} lbf; at instant 5 "
             f"P / P_max = {np.mean(s['P5_over_Pmax']):.2f} ± "

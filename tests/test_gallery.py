@@ -2,7 +2,8 @@
 
 - the elastic stiffness P/w before the first crack is positive and at most that of an admissible
   displacement field (minimum potential energy), and not absurdly below it;
-- cracking only softens: P_after <= P_peak at every event; energies positive;
+- cracking only softens: P_after <= P_peak at every event, and each event releases at least the
+  fracture energy W_f of its cracks (minimum potential energy); energies positive;
 - the lattice scene: its CSV is the lattice it claims, and its elastic slope matches the analytic
   E_2D of MODEL.md up to the free lateral edges, an effect that scales as 1 / width;
 - the claims of the scenes' descriptions that compare scenes (peak and tail orderings).
@@ -74,8 +75,16 @@ def test_scene_runs_small(name):
     bound = admissible_stiffness(spec)
     assert 0 < stiff <= bound * (1 + 1e-9)
     assert stiff > 0.2 * bound  # measured 0.35 (beta 1.05) to 0.98 (lattice)
+    prev = None
     for ev in events:
         assert ev.P_after <= ev.P_peak * (1 + 1e-9) + 1e-9  # removing springs only softens
+        # Fig. 3b: each drop releases at least the energy of the springs that crack (R_v^2/2k_n,
+        # they are at their strength): the old field with those springs removed is admissible
+        # after the event, so the new elastic energy is at most the old minus theirs
+        d_rel = ev.energy_released - (prev.energy_released if prev else 0.0)
+        d_Wf = ev.W_f - (prev.W_f if prev else 0.0)
+        assert d_rel >= d_Wf * (1 - 1e-6)
+        prev = ev
     assert events[-1].W_f > 0 and events[-1].energy_released > 0
     assert eng.peak[0] == max(ev.P_peak for ev in events)
     if sc["notch"]["depth"] == 0:
