@@ -20,9 +20,10 @@ import numpy as np
 
 from .engine import Engine
 from .events import StopRules
-from .linalg import factorize
+from .linalg import fast_factorize
 from .pipeline import build
 from .scene import default_scene, load_scene
+from .solvers import available_engines
 
 ROOT = Path(__file__).resolve().parents[1]
 #: particles per in^2 of the generated specimens (Fuller d 0.25-1 in, q 0.5, 55 % aggregate)
@@ -57,17 +58,27 @@ def generated_scene(n: int):
 
 
 def solve_time(eng: Engine, repeat: int = 5) -> float:
-    """Seconds for one solve with the factor of the current state (median)."""
+    """Seconds for one solve with the factor of the current state (median), with the fastest
+    factorization the engine uses (CHOLMOD simplicial where present, else cholespy)."""
     from .assembly import row_stiffness, stiffness
 
     K = stiffness(eng.B, row_stiffness(eng.spec, eng.cracked, eng.gone))
     f = np.flatnonzero(eng._free())
-    lu = factorize(K[f][:, f].tocsc())
+    A = K[f][:, f]
+    if eng.solver.name == "cholmod":
+        from sksparse.cholmod import cholesky
+
+        F = cholesky(A.tocsc(), mode="simplicial")
+
+        def solve(rhs):
+            return F(rhs)
+    else:
+        solve = fast_factorize(A).solve
     b = np.random.default_rng(0).normal(size=len(f))
     ts = []
     for _ in range(repeat):
         t = time.perf_counter()
-        lu.solve(b)
+        solve(b)
         ts.append(time.perf_counter() - t)
     return statistics.median(ts)
 
@@ -106,33 +117,35 @@ def bench_size(label, scene, n_exact, n_ref, repeat) -> dict[str, Any]:
         "modes": [],
     }
     stop = StopRules(max_events=n_exact, w_max_over_peak=6.0 if label == "paper" else None)
-    eng_fast, fast, t_fast = timed_run(spec, stop, "lowrank", repeat=repeat)
+    exact = {}
+    for name in available_engines()[1:]:
+        exact[name] = timed_run(spec, stop, name, repeat=repeat)
+    best = min(exact, key=lambda nm: exact[nm][2])
+    eng_fast, fast, t_fast = exact[best]
     t_solve = solve_time(eng_fast)
     out["solve_s"] = t_solve
     n_ref = min(n_ref, len(fast))
     eng_ref, ref, t_ref = timed_run(spec, StopRules(max_events=n_ref), "reference")
     ref_rate = len(ref) / t_ref
-    cmp_exact = compare(ref, fast)
-    rows = [
-        (
-            "reference",
-            ref,
-            t_ref,
-            {"events_compared": len(ref), "first_differing_event": None, "max_rel_err_P_peak": 0.0},
-        ),
-        ("lowrank (exact)", fast, t_fast, cmp_exact),
-    ]
+    exact_ref = {
+        "events_compared": len(ref),
+        "first_differing_event": None,
+        "max_rel_err_P_peak": 0.0,
+    }
+    rows = [("reference", ref, t_ref, exact_ref)]
+    for name, (_, hist, tt) in exact.items():
+        rows.append((f"{name} (exact)", hist, tt, compare(ref, hist)))
     w_end = max(e.w for e in fast)
     for tol in (0.01, 0.05):
         stop_b = StopRules(max_events=n_exact, w_max=w_end)
-        _, hb, tb = timed_run(spec, stop_b, "lowrank", batch_tol=tol, repeat=repeat)
+        _, hb, tb = timed_run(spec, stop_b, best, batch_tol=tol, repeat=repeat)
         pe = max(e.P_peak for e in fast)
         pb = max(e.P_peak for e in hb) if hb else 0.0
         wf_exact = fast[-1].W_f
         wf_b = hb[-1].W_f if hb else 0.0
         rows.append(
             (
-                f"lowrank batch {tol:g}",
+                f"{best} batch {tol:g}",
                 hb,
                 tb,
                 {
@@ -159,7 +172,8 @@ def bench_size(label, scene, n_exact, n_ref, repeat) -> dict[str, Any]:
                 **err,
             }
         )
-    out["lowrank_factorizations"] = eng_fast.solver.factorizations
+    out["fastest_exact"] = best
+    out["fastest_factorizations"] = eng_fast.solver.factorizations
     return out
 
 

@@ -13,8 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .assembly import kinematic_matrix, row_stiffness
+from .errors import RigidintError
 from .events import Event, StopRules
-from .linalg import ReferenceSolver, Solver
+from .linalg import RESIDUAL_TOL, ReferenceSolver, Solver, regularized_solve
 from .rigidity import Rigidity, split_clusters
 from .solvers import make_solver
 from .specimen import Specimen
@@ -63,8 +64,11 @@ class Engine:
         self.u0[3 * spec.top + 1] = 1.0
         self.solver: Solver = make_solver(engine, self.B, self.u0)
         self.rigidity = Rigidity(spec)
-        # (2m,) P = _top_rows . q: the top particles' u_y columns of B, summed
-        self._top_rows = np.asarray(self.B[:, 3 * spec.top + 1].sum(axis=1)).ravel()
+        # the right-hand side f = -K_FP u_P only involves rows of B that see the top particles
+        self._top_dofs = 3 * spec.top + 1
+        self._Bu0 = self.B @ self.u0
+        self._top_rows = np.flatnonzero(self._Bu0)
+        self._Bt_top = self.Bt[:, self._top_rows].tocsr()
         self.crack_energy = spec.strength**2 / (2 * spec.kn)
         self.history: list[Event] = []
         self.finished = False
@@ -96,14 +100,40 @@ class Engine:
         return row_stiffness(self.spec, self.cracked, self.gone)
 
     def _solve(self):
-        u = self.solver.solve(self._k(), self._free(), self._pending)
-        self._pending = np.zeros(0, np.int64)
-        return self._forces(u)
+        """Solve the current state for w = 1 and check its equilibrium, whatever the solver.
 
-    def _forces(self, u: np.ndarray):
-        q = self._k() * (self.B @ u)
-        P = float(self._top_rows @ q)  # sum of the vertical reactions of the top particles
-        return u, q[0::2], q[1::2], P
+        The relative residual ||K_FF u_F - f_F|| / ||f_F|| comes from the same two sparse
+        products that give the forces. A state that fails it is solved again from a fresh
+        factorization, then with the regularized, refined solve; a state that still fails is
+        an error, never a silent wrong answer.
+        """
+        k, free = self._k(), self._free()
+        u = self.solver.solve(k, free, self._pending)
+        self._pending = np.zeros(0, np.int64)
+        out, res = self._forces(u, k, free)
+        if not res <= RESIDUAL_TOL:
+            out, res = self._forces(self.solver.solve(k, free, None), k, free)
+        if not res <= RESIDUAL_TOL:
+            u, _ = regularized_solve(self.B, self.Bt, self.u0, k, free)
+            self.solver.regularized_solves += 1
+            out, res = self._forces(u, k, free)
+        if not res <= RESIDUAL_TOL:
+            raise RigidintError(
+                f"solver: event {len(self.history) + 1}: no equilibrium solution "
+                f"(relative residual {res:.3g})"
+            )
+        return out
+
+    def _forces(self, u: np.ndarray, k: np.ndarray, free: np.ndarray):
+        q = k * (self.B @ u)
+        r = self.Bt @ q  # nodal forces: reactions on prescribed DOFs, residual on free ones
+        P = float(r[self._top_dofs].sum())  # sum of the vertical reactions of the top particles
+        f = self._Bt_top @ (k[self._top_rows] * self._Bu0[self._top_rows])
+        f_norm = float(np.linalg.norm(f[free]))
+        res = float(np.linalg.norm(r[free])) / (f_norm if f_norm > 0 else 1.0)
+        if not np.all(np.isfinite(u)):
+            res = np.inf
+        return (u, q[0::2], q[1::2], P), res
 
     def _settle(self, candidates: np.ndarray) -> np.ndarray:
         """Remove particles that came loose; returns their ids."""
@@ -236,7 +266,7 @@ class Engine:
         free[3 * np.flatnonzero(anchors)] = False
         u = ReferenceSolver(self.B, self.u0).solve(k_rows, free, None)
         q = k_rows * (self.B @ u) * w
-        P = float((self.Bt @ q)[3 * self.spec.top + 1].sum())
+        P = float((self.Bt @ q)[self._top_dofs].sum())
         Qn, Qt = q[0::2], q[1::2]
         ratio = np.where(cracked | gone, 0.0, Qn / self.spec.strength)
         return State(

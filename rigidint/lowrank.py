@@ -8,10 +8,10 @@ row of B and delta = -k_n. With A_0 = K_FF factorized at the last restart, the p
 
 needs, per cracked interface, one solve with the cached factor (A_0^{-1} b_k), a product with
 the stored s vectors (b_k has 6 entries, so s_l^T b_k is a gather) and an O(n) update of the
-solution. Every state is checked by its equilibrium residual (two sparse products with B); a
-residual above tolerance, a vanishing denominator (a crack that would make K singular), a change
+solution. A residual above tolerance, a vanishing denominator (a crack that would make K singular), a change
 of the free DOFs (particles that left) or ``restart`` updates since the last factorization start
-over from a fresh factorization. The result is the reference engine's to rounding.
+over from a fresh factorization (the engine checks the residual of every state and asks for a
+fresh start when it fails). The result is the reference engine's to rounding.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.sparse import csr_matrix, diags
 
-from .linalg import RESIDUAL_TOL, factorize, relative_residual, robust_solve
+from .linalg import fast_factorize, relative_residual, robust_solve
 
 DENOM_TOL = 1e-10
 
@@ -51,10 +51,9 @@ class LowRankSolver:
         Kff = K[f][:, f].tocsr()
         b = -(K[f] @ self.u0)
         try:
-            lu = factorize(Kff.tocsc())
+            lu = fast_factorize(Kff) if len(f) else None
         except RuntimeError:
             lu = None
-        self.b_norm = float(np.linalg.norm(b)) or 1.0
         x, reg = robust_solve(Kff, b, lu) if len(f) else (np.zeros(0), False)
         self.regularized_solves += reg
         # a regularized system cannot be updated: keep no factor, so the next call starts over
@@ -112,19 +111,12 @@ class LowRankSolver:
                     fresh = True
                     break
                 self.k[row] = k[row]
-            if not fresh and not self._equilibrium_ok(k):
+            if not fresh and not np.all(np.isfinite(self.x)):
                 fresh = True
         x = self._refactor(k, free) if fresh else self.x
         u = self.u0.copy()
         u[self.f] = x
         return u
-
-    def _equilibrium_ok(self, k: np.ndarray) -> bool:
-        """||K_FF x - b|| / ||b|| through B (no assembly): the state is exact or it restarts."""
-        u = self.u0.copy()
-        u[self.f] = self.x
-        r = (self.Bt @ (k * (self.B @ u)))[self.f]  # K_FF x + K_FP u_P = K_FF x - b
-        return bool(np.linalg.norm(r) <= RESIDUAL_TOL * self.b_norm)
 
 
 __all__ = ["LowRankSolver", "relative_residual"]

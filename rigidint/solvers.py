@@ -5,20 +5,29 @@ from __future__ import annotations
 import numpy as np
 from scipy.sparse import csr_matrix
 
+from . import cholmod
 from .linalg import ReferenceSolver, Solver
 from .lowrank import LowRankSolver
 
 #: name -> what it is; "auto" is the fastest exact one available
 ENGINES = {
-    "auto": "the fastest exact engine (lowrank)",
+    "auto": "the fastest exact engine available (cholmod if scikit-sparse imports, else lowrank)",
     "reference": "assemble and factorize K for every state (the 1987 way; the oracle)",
     "lowrank": "one cached factorization, each crack a rank-one product-form update; exact",
+    "cholmod": "CHOLMOD factor downdated in place per crack (optional: scikit-sparse); exact",
 }
+
+
+def available_engines() -> list[str]:
+    """Exact engines that run on this machine (for tests and the benchmark)."""
+    return ["reference", "lowrank"] + (["cholmod"] if cholmod.AVAILABLE else [])
 
 
 def make_solver(name: str, B: csr_matrix, u0: np.ndarray) -> Solver:
     if name == "reference":
         return ReferenceSolver(B, u0)
+    if name == "cholmod" or (name == "auto" and cholmod.AVAILABLE):
+        return cholmod.CholmodSolver(B, u0)
     if name in ("auto", "lowrank"):
         return LowRankSolver(B, u0)
     raise ValueError(f"unknown engine {name!r}")

@@ -129,13 +129,13 @@ def residual(eng: Engine, k: int) -> float:
     return float(np.linalg.norm(r) / max(np.linalg.norm(f), 1e-300))
 
 
-def check(case: Case) -> dict[str, Any]:
+def check(case: Case, engine: str = "auto") -> dict[str, Any]:
     t0 = time.perf_counter()
     spec = case.spec()
     stop = StopRules(max_events=case.events)
     ref_e = Engine(spec, stop, "reference")
     ref = list(ref_e.run())
-    fast_e = Engine(spec, stop, "lowrank")
+    fast_e = Engine(spec, stop, engine)
     fast = list(fast_e.run())
     n = min(len(ref), len(fast))
     first = next((k + 1 for k in range(n) if ref[k].cracked != fast[k].cracked), None)

@@ -8,11 +8,14 @@ from rigidint.engine import Engine
 from rigidint.events import StopRules
 from rigidint.pipeline import build
 from rigidint.scene import default_scene
+from rigidint.solvers import available_engines
+
+FAST = available_engines()[1:]  # lowrank always; cholmod where scikit-sparse is installed
 
 
-def compare(spec, stop, tol=1e-9):
+def compare(spec, stop, tol=1e-9, engine="lowrank"):
     ref = list(Engine(spec, stop, "reference").run())
-    fast_engine = Engine(spec, stop, "lowrank")
+    fast_engine = Engine(spec, stop, engine)
     fast = list(fast_engine.run())
     assert len(ref) == len(fast) > 0
     for a, b in zip(ref, fast, strict=True):
@@ -24,16 +27,27 @@ def compare(spec, stop, tol=1e-9):
     return fast_engine
 
 
+@pytest.mark.parametrize("engine", FAST)
 @pytest.mark.parametrize("seed,beta,notch", [(0, 1.2, 4.0), (1, 1.1, 2.0), (2, 1.4, 6.0)])
-def test_lowrank_equals_reference_paper(seed, beta, notch):
+def test_fast_equals_reference_paper(seed, beta, notch, engine):
     scene = default_scene().with_values(
         **{"particles.seed": seed, "interfaces.beta": beta, "notch.depth": notch}
     )
-    eng = compare(build(scene), StopRules(w_max_over_peak=6.0))
+    eng = compare(build(scene), StopRules(w_max_over_peak=6.0), engine=engine)
     assert eng.solver.updates > eng.solver.factorizations  # it really updated
 
 
-def test_lowrank_equals_reference_fuller():
+def test_cholmod_is_offered_where_installed():
+    from rigidint import cholmod
+
+    assert ("cholmod" in FAST) == cholmod.AVAILABLE
+    assert Engine(lattice_specimen(4, 4), engine="auto").solver.name == (
+        "cholmod" if cholmod.AVAILABLE else "lowrank"
+    )
+
+
+@pytest.mark.parametrize("engine", FAST)
+def test_fast_equals_reference_fuller(engine):
     scene = default_scene().with_values(
         **{
             "particles.gradation": "fuller",
@@ -45,12 +59,13 @@ def test_lowrank_equals_reference_fuller():
             "notch.depth": 3.0,
         }
     )
-    compare(build(scene), StopRules(max_events=150))
+    compare(build(scene), StopRules(max_events=150), engine=engine)
 
 
-def test_lowrank_equals_reference_lattice_ties_to_separation():
+@pytest.mark.parametrize("engine", FAST)
+def test_fast_equals_reference_lattice_ties_to_separation(engine):
     spec = lattice_specimen(7, 8)
-    eng = compare(spec, StopRules(max_events=400))
+    eng = compare(spec, StopRules(max_events=400), engine=engine)
     assert eng.stop_reason in ("no_tension", "separated")
     assert any(len(ev.cracked) > 1 for ev in eng.history)
 

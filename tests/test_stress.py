@@ -2,12 +2,14 @@
 
 import pytest
 
+from rigidint.solvers import available_engines
 from rigidint.stress import cases, check
 
 
+@pytest.mark.parametrize("engine", available_engines()[1:])
 @pytest.mark.parametrize("case", cases(quick=True), ids=lambda c: c.name)
-def test_stress_quick(case):
-    r = check(case)
+def test_stress_quick(case, engine):
+    r = check(case, engine)
     assert r["first_differing_event"] is None
     assert r["max_rel_err"] < 1e-9
     assert r["max_residual"] < 1e-8
