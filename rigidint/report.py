@@ -341,7 +341,9 @@ def write_report(
                 strict=True,
             ):
                 fh.write(
-                    f"{s},{ne},{pk!r},{fr!r},{sep}," + ",".join(repr(float(v)) for v in row) + "\n"
+                    f"{s},{ne},{float(pk)!r},{float(fr)!r},{sep},"
+                    + ",".join(repr(float(v)) for v in row)
+                    + "\n"
                 )
         files.append("fpz_seeds.csv")
     write_json(out.path("report.json"), numbers)

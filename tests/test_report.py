@@ -68,6 +68,7 @@ def test_report_over_seeds_writes_the_study(tmp_path):
     s = json.loads((out / "report.json").read_text())["seeds"]
     assert s["seeds"] == [0, 1, 2]
     assert (out / "fig9.png").exists()
+    assert all(float(v) == float(v) or v == "nan" for r in rows[1:] for v in r.split(","))
     w5 = [float(r.split(",")[-1]) for r in rows[1:]]
     assert s["width_dmax_mean"][4] == pytest.approx(np.mean(w5))
     assert s["width_dmax_std"][4] == pytest.approx(np.std(w5, ddof=1))
