@@ -8,9 +8,10 @@ row of B and delta = -k_n. With A_0 = K_FF factorized at the last restart, the p
 
 needs, per cracked interface, one solve with the cached factor (A_0^{-1} b_k), a product with
 the stored s vectors (b_k has 6 entries, so s_l^T b_k is a gather) and an O(n) update of the
-solution. A vanishing denominator (a crack that would make K singular), a change of the free DOFs (particles that left) or ``restart`` updates since the last factorization start
-over from a fresh factorization (the engine checks the residual of every state and asks for a
-fresh start when it fails). The result is the reference engine's to rounding.
+solution. A vanishing denominator (a crack that would make K singular), a change of the free
+DOFs (particles that left) or ``restart`` updates since the last factorization start over from a
+fresh factorization (the engine checks the residual of every state and asks for a fresh start
+when it fails). The result is the reference engine's to rounding.
 """
 
 from __future__ import annotations
