@@ -202,3 +202,13 @@ def test_cracks_to_separate_a_lattice():
     some = crossing.copy()
     some[np.flatnonzero(crossing)[:3]] = False
     assert 0 < cracks_to_separate(spec, some, none) <= 3
+
+
+def test_report_of_a_particle_file_scene(tmp_path):
+    """The lattice reads its discs from a CSV: d_max is then its largest disc, 2 r = 1 in."""
+    out = tmp_path / "rep"
+    scene = SCENES / "lattice.toml"
+    assert main(["report", str(scene), "--out", str(out), "--set", "run.max_events=8"]) == 0
+    num = json.loads((out / "report.json").read_text())
+    assert num["d_max"] == pytest.approx(1.0)
+    assert num["counts"]["events"] == 8 and (out / "fig8.svg").exists()
