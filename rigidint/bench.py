@@ -26,8 +26,8 @@ from .scene import default_scene, load_scene
 from .solvers import available_engines
 
 ROOT = Path(__file__).resolve().parents[1]
-#: particles per in^2 of the generated specimens (Fuller d 0.25-1 in, q 0.5, 55 % aggregate)
-DENSITY = 3.29
+#: particles per in^2 of the generated specimens (Fuller d 0.25-1 in, q 0.5, filled: ~0.81)
+DENSITY = 4.88
 # (label, target particles, exact events, reference events)
 SIZES = [("3k", 3000, 1000, 60), ("10k", 10000, 400, 25), ("30k", 30000, 150, 8)]
 BIG = [("100k", 100000, 60, 3)]
@@ -49,7 +49,7 @@ def generated_scene(n: int):
             "particles.d_min": 0.25,
             "particles.d_max": 1.0,
             "particles.q": 0.5,
-            "particles.aggregate_fraction": 0.55,
+            "particles.aggregate_fraction": "auto",
             "specimen.width": side,
             "specimen.height": side,
             "notch.depth": side / 4,

@@ -143,7 +143,13 @@ def largest_diameter(scene: Scene, spec: Specimen) -> float:
     p = scene["particles"]
     if p["file"]:
         return float(2 * spec.packing.r[spec.kept].max())
-    g = Gradation(p["gradation"], p["d_min"], p["d_max"], p["q"], p["aggregate_fraction"])
+    g = Gradation(
+        p["gradation"],
+        p["d_min"],
+        p["d_max"],
+        p["q"],
+        None if p["aggregate_fraction"] == "auto" else p["aggregate_fraction"],
+    )
     return float(g.largest_diameter)
 
 

@@ -23,14 +23,15 @@ class Gradation:
 
     kind: "paper1987" (fixed counts per class, diameters uniform within each class) or "fuller"
     (Fuller-type grading by area, P(d) = (d^q - d_min^q) / (d_max^q - d_min^q), filling
-    ``aggregate_fraction`` of the specimen area).
+    ``aggregate_fraction`` of the specimen area, or the whole specimen when it is None).
     """
 
     kind: str = "paper1987"
     d_min: float = 0.4  # in, smallest diameter
     d_max: float = 1.6  # in, largest diameter
     q: float = 0.5  # Fuller exponent
-    aggregate_fraction: float = 0.6  # target disc area / specimen area (fuller only)
+    #: target disc area / specimen area (fuller only); None ("auto"): fill the specimen
+    aggregate_fraction: float | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in ("paper1987", "fuller"):
@@ -47,7 +48,7 @@ class Gradation:
                 )
             if not (np.isfinite(self.q) and 0 < self.q < 2):
                 raise RigidintError(f"particles.q: Fuller exponent must be in (0, 2), got {self.q}")
-            if not (0 < self.aggregate_fraction < 0.9):
+            if self.aggregate_fraction is not None and not (0 < self.aggregate_fraction < 0.9):
                 raise RigidintError(
                     "particles.aggregate_fraction: must be in (0, 0.9), "
                     f"got {self.aggregate_fraction}"
@@ -70,7 +71,8 @@ class Gradation:
         if self.kind == "paper1987":
             d = np.concatenate([rng.uniform(lo, hi, n) for n, lo, hi in PAPER1987_CLASSES])
             return rng.permutation(d) / 2
-        target = self.aggregate_fraction * area
+        # "auto": more than any dense packing holds; the packing stops when the specimen is full
+        target = (self.aggregate_fraction or 0.95) * area
         dmin, dmax, p = self.d_min, self.d_max, self.q - 2.0
         # number density of diameters ~ d^(q-3) (area grading dP/dd ~ d^(q-1), area ~ d^2)
         out: list[np.ndarray] = []

@@ -93,7 +93,8 @@ def pack(
         )
     x, y, r = _place(radii, width, height, g_lo, g_hi, rng)
     placed = len(r)
-    if placed < len(radii):
+    fill = gradation.kind == "fuller" and gradation.aggregate_fraction is None
+    if placed < len(radii) and not fill:
         need = np.pi * np.sum(radii**2)
         got = np.pi * np.sum(r**2)
         what = (
@@ -108,6 +109,15 @@ def pack(
         )
     if width is None:
         width = float(np.max(x + r * (1 + g_lo)))
+    empty = width - float(np.max(x + r))
+    if not fill and gradation.kind == "fuller" and empty > 2 * gradation.largest_diameter:
+        dense = np.pi * np.sum(r**2) / ((width - empty) * height)
+        raise RigidintError(
+            f"particles.aggregate_fraction: {gradation.aggregate_fraction} is below the dense "
+            f"fraction of this gradation (about {dense:.2f} at gap = {list(gap)}): the packing "
+            f'would leave the right {empty:.3g} in of the specimen empty; use "auto" (fill '
+            "the specimen) or a higher fraction"
+        )
     return Packing(
         x=np.column_stack([x, y]),
         r=r,

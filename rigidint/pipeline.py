@@ -44,7 +44,13 @@ def make_packing(scene: Scene) -> Packing:
     width = None if s["width"] == "auto" else s["width"]
     if p["file"]:
         return read_particles(p["file"], width, s["height"])
-    grad = Gradation(p["gradation"], p["d_min"], p["d_max"], p["q"], p["aggregate_fraction"])
+    grad = Gradation(
+        p["gradation"],
+        p["d_min"],
+        p["d_max"],
+        p["q"],
+        None if p["aggregate_fraction"] == "auto" else p["aggregate_fraction"],
+    )
     return pack(grad, width, s["height"], p["seed"], tuple(p["gap"]))
 
 

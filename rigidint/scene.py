@@ -34,7 +34,7 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], Any]]] = {
         "d_min": (_NUM, 0.4),
         "d_max": (_NUM, 1.6),
         "q": (_NUM, 0.5),
-        "aggregate_fraction": (_NUM, 0.6),
+        "aggregate_fraction": ((*_NUM, str), "auto"),
         "gap": ((list,), [0.02, 0.1]),
         "file": ((str,), ""),
     },
@@ -231,8 +231,13 @@ def _check_ranges(v: dict[str, dict[str, Any]], base: Path) -> None:
     ):
         raise RigidintError(f"particles.gap: need [lo, hi] with 0 < lo <= hi < 0.5, got {gap}")
     p["gap"] = [float(g) for g in gap]
-    for k in ("d_min", "d_max", "q", "aggregate_fraction"):
+    for k in ("d_min", "d_max", "q"):
         _positive(f"particles.{k}", p[k])
+    af = p["aggregate_fraction"]
+    if af != "auto" and not 0 < af < 0.9:
+        raise RigidintError(
+            f'particles.aggregate_fraction: must be in (0, 0.9) or "auto", got {af}'
+        )
     if p["d_min"] > p["d_max"]:
         raise RigidintError(
             f"particles.d_min: {p['d_min']} is larger than particles.d_max {p['d_max']}"

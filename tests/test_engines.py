@@ -53,7 +53,7 @@ def test_fast_equals_reference_fuller(engine):
             "particles.gradation": "fuller",
             "particles.d_min": 0.3,
             "particles.d_max": 1.0,
-            "particles.aggregate_fraction": 0.55,
+            "particles.aggregate_fraction": "auto",
             "specimen.width": 12.0,
             "specimen.height": 12.0,
             "notch.depth": 3.0,

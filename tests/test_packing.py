@@ -43,10 +43,11 @@ def test_paper_packing_dense_and_connected(seed, beta):
 @settings(max_examples=10, deadline=None)
 @given(seed=st.integers(0, 10_000), q=st.floats(0.3, 1.0))
 def test_fuller_packing(seed, q):
-    g = Gradation("fuller", 0.3, 1.0, q, 0.5)
+    g = Gradation("fuller", 0.3, 1.0, q, None)  # fill the specimen
     p = pack(g, 12.0, 10.0, seed)
     check_packing(p, 0.02)
-    assert p.area_fractions()["all"] == pytest.approx(0.5, abs=0.02)
+    assert p.area_fractions()["all"] > 0.7
+    assert np.max(p.x[:, 0] + p.r) > p.width - 1.0  # filled to the right edge
     spec = build_specimen(p, build_network(p, 1.2), Material(), Notch(0.0))
     assert spec.n_kept >= 0.95 * p.n
 
@@ -61,7 +62,9 @@ def test_reproducible_from_seed():
 
 def test_impossible_requests_fail_fast_naming_the_parameter():
     with pytest.raises(RigidintError, match="aggregate_fraction"):
-        pack(Gradation("fuller", 0.3, 1.0, 0.5, 0.85), 8.0, 8.0, 0)
+        pack(Gradation("fuller", 0.3, 1.0, 0.5, 0.85), 8.0, 8.0, 0)  # more than fits
+    with pytest.raises(RigidintError, match="aggregate_fraction.*empty"):
+        pack(Gradation("fuller", 0.3, 1.0, 0.5, 0.4), 12.0, 8.0, 0)  # far less than dense
     with pytest.raises(RigidintError, match="d_max"):
         Gradation("fuller", 1.0, 0.5)
     with pytest.raises(RigidintError, match="width/specimen.height"):
