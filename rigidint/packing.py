@@ -10,7 +10,8 @@ around which not even the smallest remaining disc fits is retired. Every new dis
 neighbors within a gap of ``gap[0]..gap[1]`` times the smaller radius, which keeps the interface
 network connected at small beta, and every gap (disc-disc and disc-wall) is at least ``gap[0]``
 times the smaller radius. Work per disc is bounded (a fixed neighborhood in a cell grid), so the
-whole packing is linear in the number of discs.
+whole packing is linear in the number of discs. Above ``COMPILED_ABOVE`` discs the same method runs
+compiled (front.py).
 """
 
 from __future__ import annotations
@@ -25,6 +26,8 @@ from .errors import RigidintError
 from .gradation import Gradation
 
 _N_BINS = 12
+#: packings of more discs than this use the compiled front (front.py, numba): 10^5 discs in ~1 s
+COMPILED_ABOVE = 2000
 
 
 @dataclass(frozen=True)
@@ -91,7 +94,13 @@ def pack(
             f"particles: the largest disc (d = {2 * radii.max():.3g} in) does not fit in the "
             f"specimen ({width} x {height} in)"
         )
-    x, y, r = _place(radii, width, height, g_lo, g_hi, rng)
+    if len(radii) > COMPILED_ABOVE:
+        from .front import place
+
+        W = width if width is not None else 4 * float(np.sum(radii**2)) / height + 8 * radii.max()
+        x, y, r = place(radii, float(W), float(height), g_lo, g_hi, int(rng.integers(2**31)))
+    else:
+        x, y, r = _place(radii, width, height, g_lo, g_hi, rng)
     placed = len(r)
     fill = gradation.kind == "fuller" and gradation.aggregate_fraction is None
     if placed < len(radii) and not fill:

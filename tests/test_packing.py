@@ -90,3 +90,20 @@ def test_network_geometry_matches_model():
     # lexicographic order
     key = net.i * p.n + net.j
     assert np.all(np.diff(key) > 0)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_compiled_front_large_packing(seed):
+    """Above COMPILED_ABOVE discs the compiled front packs: same properties, reproducible."""
+    from rigidint.packing import COMPILED_ABOVE
+
+    g = Gradation("fuller", 0.25, 1.0, 0.5, None)
+    p = pack(g, 24.0, 24.0, seed)
+    assert p.n > COMPILED_ABOVE
+    check_packing(p, 0.02)
+    assert p.area_fractions()["all"] > 0.78
+    assert np.max(p.x[:, 0] + p.r) > p.width - 1.0
+    again = pack(g, 24.0, 24.0, seed)
+    assert np.array_equal(p.x, again.x)
+    spec = build_specimen(p, build_network(p, 1.2), Material(), Notch(6.0))
+    assert spec.n_kept >= 0.97 * p.n
