@@ -100,15 +100,23 @@ class Lines:
     """The line layers at one state: (n, 2, 2) segments, in."""
 
     bands: tuple[np.ndarray, np.ndarray, np.ndarray]  # 40-60, 60-80, >= 80 % (center to center)
-    cracks: np.ndarray  # wavy polylines along cracked chords, as segments
+    cracked: np.ndarray  # (c,) int64: cracked interfaces still in the system, ascending
+    cracks: np.ndarray  # wavy polylines along their chords, as segments
+
+
+def crack_segments(spec: Specimen, ids: np.ndarray) -> np.ndarray:
+    """(len(ids) * (CRACK_POINTS - 1), 2, 2): the wavy crack symbol of each interface."""
+    return polyline_segments(crack_lines(spec, np.asarray(ids, np.int64), points=CRACK_POINTS))
+
+
+CRACK_POINTS = 9  # points of each wavy crack polyline (1.5 waves)
 
 
 def build_lines(spec: Specimen, state: State) -> Lines:
     ids = force_levels(state.ratio, state.cracked, state.gone)
     bands = tuple(center_segments(spec, b) for b in ids)
     cracked = np.flatnonzero(state.cracked & ~state.gone)
-    cracks = polyline_segments(crack_lines(spec, cracked))
-    return Lines(bands=bands, cracks=cracks)  # type: ignore[arg-type]
+    return Lines(bands=bands, cracked=cracked, cracks=crack_segments(spec, cracked))  # type: ignore[arg-type]
 
 
 def frame_segments(spec: Specimen) -> dict[str, np.ndarray]:

@@ -79,7 +79,7 @@ class Simulation:
         # -- owned by the worker ------------------------------------------------------------
         self.pipeline = Pipeline()
         self._engine: Engine | None = None
-        self._cells: tuple[int, Cells] | None = None  # (id(spec), cells)
+        self._cells: tuple[object, Cells] | None = None  # (network, its cells)
         self._generation = 0
         self._step_time = 0.0  # s, solver time of the events of this run
         self._build_time = 0.0  # s, the last rebuild
@@ -304,8 +304,8 @@ class Simulation:
 
     def _draw(self, eng: Engine) -> None:
         spec = eng.spec
-        if self._cells is None or self._cells[0] != id(spec):
-            self._cells = (id(spec), build_cells(spec))
+        if self._cells is None or self._cells[0] is not spec.network:  # (a notch keeps them)
+            self._cells = (spec.network, build_cells(spec))
         n = len(eng.history)
         with self._cv:
             shown = n if self._shown is None else min(self._shown, n)

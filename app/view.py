@@ -3,6 +3,10 @@
 Layers (z from the bottom up): particle cells (one trimesh with vertex colors: carrying,
 supported/loaded, left), the three force bands, the wavy cracks, the specimen frame (supported
 bottom edge, loaded top edge, notch).
+
+The browser rebuilds a line node's whole geometry on every update, and in software WebGL that
+costs in proportion to its segments. Cracks only accumulate while a run goes on, so they are kept
+in chunks: full chunks stay as they are, only the newest (small) chunk is sent each frame.
 """
 
 from __future__ import annotations
@@ -15,10 +19,18 @@ import numpy as np
 import trimesh
 import viser
 
-from .layers import BAND_WIDTH, COLORS, cell_vertex_colors, frame_segments, lift
+from .layers import (
+    BAND_WIDTH,
+    COLORS,
+    cell_vertex_colors,
+    crack_segments,
+    frame_segments,
+    lift,
+)
 from .simulation import Frame
 
 Z_BANDS, Z_CRACKS, Z_FRAME = 0.02, 0.03, 0.04
+CRACK_CHUNK = 24  # cracks per frozen chunk node
 _EMPTY = np.zeros((1, 2, 3), np.float32)  # a degenerate stand-in for an empty layer
 
 
@@ -54,8 +66,17 @@ class View:
             for k, name in enumerate(("band40", "band60", "band80"))
         ]
         self.cracks = sc.add_line_segments(
-            "/cracks", _EMPTY, _rgb("crack"), thickness=2.0, thickness_units="screen", visible=False
+            "/cracks/tail",
+            _EMPTY,
+            _rgb("crack"),
+            thickness=2.0,
+            thickness_units="screen",
+            visible=False,
         )
+        self._chunks: list = []  # frozen crack chunk nodes
+        self._frozen = np.zeros(0, np.int64)  # interface ids drawn by the frozen chunks
+        self._tail = np.zeros(0, np.int64)
+        self._crack_spec: object | None = None
         self.sent = {"cells": 0, "lines": 0, "frame": 0}  # layer updates sent (for tests)
 
     def update(self, frame: Frame) -> None:
@@ -64,7 +85,7 @@ class View:
             self._update_cells(frame)
             for k, seg in enumerate(frame.lines.bands):
                 self._update_lines(k, self.bands[k], seg, Z_BANDS)
-            self._update_lines(3, self.cracks, frame.lines.cracks, Z_CRACKS)
+            self._update_cracks(frame)
 
     def _update_frame(self, frame: Frame) -> None:
         spec = frame.spec
@@ -128,6 +149,34 @@ class View:
             "/cells", unlit_glb(mesh), cast_shadow=False, receive_shadow=False
         )
         self.sent["cells"] += 1
+
+    def _update_cracks(self, frame: Frame) -> None:
+        ids = frame.lines.cracked
+        spec = frame.spec
+        if spec is not self._crack_spec or not np.isin(self._frozen, ids).all():
+            for h in self._chunks:  # another specimen, or back in time: start over
+                h.remove()
+            self._chunks, self._frozen, self._crack_spec = [], np.zeros(0, np.int64), spec
+            self._tail = np.zeros(0, np.int64)
+        tail = np.setdiff1d(ids, self._frozen)
+        while len(tail) >= CRACK_CHUNK:
+            part, tail = tail[:CRACK_CHUNK], tail[CRACK_CHUNK:]
+            self._chunks.append(
+                self.server.scene.add_line_segments(
+                    f"/cracks/chunk{len(self._chunks)}",
+                    lift(crack_segments(spec, part), Z_CRACKS),
+                    _rgb("crack"),
+                    thickness=2.0,
+                    thickness_units="screen",
+                )
+            )
+            self._frozen = np.union1d(self._frozen, part)
+            self.sent["lines"] += 1
+        if not np.array_equal(tail, self._tail):
+            self._tail = tail
+            self.cracks.points = lift(crack_segments(spec, tail), Z_CRACKS) if len(tail) else _EMPTY
+            self.cracks.visible = bool(len(tail))
+            self.sent["lines"] += 1
 
     def _update_lines(self, k: int, handle, seg: np.ndarray, z: float) -> None:
         pts = lift(seg, z) if len(seg) else _EMPTY

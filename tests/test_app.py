@@ -194,3 +194,18 @@ def test_solver_does_not_import_the_app():
         [sys.executable, "-m", "app", "--help"], capture_output=True, text=True, check=True
     )
     assert "--host" in out.stdout and "--port" in out.stdout
+
+
+def test_cracks_are_sent_in_chunks_and_rebuilt_when_going_back(app):
+    from app.view import CRACK_CHUNK
+
+    app.sim.step(60)
+    assert app.sim.wait_idle(10)
+    v, f = app.view, app.sim.last_frame
+    n = len(f.lines.cracked)
+    assert len(v._chunks) == n // CRACK_CHUNK and len(v._tail) == n % CRACK_CHUNK
+    assert np.array_equal(np.union1d(v._frozen, v._tail), f.lines.cracked)
+    app.sim.show(3)
+    assert app.sim.wait_idle(10)
+    n3 = len(app.sim.last_frame.lines.cracked)
+    assert len(v._chunks) == n3 // CRACK_CHUNK and len(v._tail) == n3 % CRACK_CHUNK
