@@ -60,12 +60,11 @@ class Engine:
         self.B = kinematic_matrix(spec)
         self.Bt = self.B.T.tocsr()
         N, m = spec.packing.n, spec.m
-        self.u0 = np.zeros(3 * N)
-        self.u0[3 * spec.top + 1] = 1.0
+        self.u0 = spec.unit_displacement()
         self.solver: Solver = make_solver(engine, self.B, self.u0)
         self.rigidity = Rigidity(spec)
         # the right-hand side f = -K_FP u_P only involves rows of B that see the top particles
-        self._top_dofs = 3 * spec.top + 1
+        self._load_dofs, self._load_sign = spec.loaded_dofs, spec.load_sign
         self._Bu0 = self.B @ self.u0
         self._top_rows = np.flatnonzero(self._Bu0)
         self._Bt_top = self.Bt[:, self._top_rows].tocsr()
@@ -90,11 +89,7 @@ class Engine:
 
     # -- the state ---------------------------------------------------------------------------
     def _free(self) -> np.ndarray:
-        free = np.repeat(self.active, 3)
-        free[3 * self.spec.bottom + 1] = False
-        free[3 * self.spec.top + 1] = False
-        free[3 * np.flatnonzero(self.anchors)] = False
-        return free
+        return self.spec.free_mask(self.active, self.anchors)
 
     def _k(self) -> np.ndarray:
         return row_stiffness(self.spec, self.cracked, self.gone)
@@ -127,7 +122,7 @@ class Engine:
     def _forces(self, u: np.ndarray, k: np.ndarray, free: np.ndarray):
         q = k * (self.B @ u)
         r = self.Bt @ q  # nodal forces: reactions on prescribed DOFs, residual on free ones
-        P = float(r[self._top_dofs].sum())  # sum of the vertical reactions of the top particles
+        P = float(r[self._load_dofs] @ self._load_sign)  # reactions on the loaded DOFs
         f = self._Bt_top @ (k[self._top_rows] * self._Bu0[self._top_rows])
         f_norm = float(np.linalg.norm(f[free]))
         res = float(np.linalg.norm(r[free])) / (f_norm if f_norm > 0 else 1.0)
@@ -260,13 +255,10 @@ class Engine:
                 anchors[p] = True
         anchors &= active
         k_rows = row_stiffness(self.spec, cracked, gone)
-        free = np.repeat(active, 3)
-        free[3 * self.spec.bottom + 1] = False
-        free[3 * self.spec.top + 1] = False
-        free[3 * np.flatnonzero(anchors)] = False
+        free = self.spec.free_mask(active, anchors)
         u = ReferenceSolver(self.B, self.u0).solve(k_rows, free, None)
         q = k_rows * (self.B @ u) * w
-        P = float((self.Bt @ q)[self._top_dofs].sum())
+        P = float((self.Bt @ q)[self._load_dofs] @ self._load_sign)
         Qn, Qt = q[0::2], q[1::2]
         ratio = np.where(cracked | gone, 0.0, Qn / self.spec.strength)
         return State(

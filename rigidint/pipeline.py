@@ -19,7 +19,7 @@ from .io import read_particles
 from .network import Network, build_network
 from .packing import Packing, pack
 from .scene import Scene
-from .specimen import Material, Notch, Specimen, build_specimen
+from .specimen import TENSION, Material, Notch, Specimen, Support, build_specimen
 
 
 def packing_key(scene: Scene) -> tuple:
@@ -56,10 +56,25 @@ def make_packing(scene: Scene) -> Packing:
 
 def make_specimen(scene: Scene, packing: Packing, network: Network) -> Specimen:
     n, m = scene["notch"], scene["material"]
-    notch = Notch(n["depth"], None if n["y"] == "auto" else n["y"])
-    return build_specimen(
-        packing, network, Material(m["E"], m["G"], m["ft"]), notch, scene["specimen"]["thickness"]
+    notch = Notch(
+        n["depth"],
+        None if n["y"] == "auto" else n["y"],
+        n["edge"],
+        None if n["x"] == "auto" else n["x"],
     )
+    sups = tuple(
+        Support(
+            e["region"] if isinstance(e["region"], str) else tuple(e["region"]),
+            e["ux"],
+            e["uy"],
+            e["rotation"],
+            e["anchor"],
+        )
+        for e in scene["supports"]
+    )
+    material = Material(m["E"], m["G"], m["ft"])
+    thickness = scene["specimen"]["thickness"]
+    return build_specimen(packing, network, material, notch, thickness, sups or TENSION)
 
 
 def stop_rules(scene: Scene) -> StopRules:
@@ -108,6 +123,7 @@ class Pipeline:
             tuple(scene["notch"].values()),
             tuple(scene["material"].values()),
             scene["specimen"]["thickness"],
+            repr(scene["supports"]),
         )
         if self._specimen is None or keys.get("specimen") != sk:
             self._specimen = make_specimen(scene, self._packing, self._network)

@@ -47,9 +47,8 @@ class Rigidity:
         self.row_n = np.column_stack([n[e], np.einsum("ij,ij->i", n[e], perp)])
         self.row_t = np.column_stack([t[e], np.einsum("ij,ij->i", t[e], perp)])
         bc = np.zeros((N, 3, 3))
-        bc[spec.bottom, 1, 1] = 1.0
-        bc[spec.top, 1, 1] = 1.0
-        bc[spec.anchor, 0, 0] = 1.0
+        for dofs in (spec.fixed_dofs, spec.loaded_dofs):
+            bc[dofs // 3, dofs % 3, dofs % 3] = 1.0
         self.bc = bc
 
     def loose(
@@ -130,8 +129,8 @@ def split_clusters(spec: Specimen, active: np.ndarray, gone: np.ndarray, anchors
     """After particles left: (particles cut off from a load path, new anchors for spanning parts).
 
     ``anchors`` (N,) bool marks particles whose u_x is fixed. A component keeps its load only if it
-    holds a bottom and a top particle; such a component without an anchor gets its leftmost bottom
-    particle as one.
+    holds a supported and a loaded particle; such a component with no u_x prescribed anywhere gets
+    its leftmost supported particle as an anchor.
     """
     lab = components(spec, active, gone)
     N = spec.packing.n
@@ -141,12 +140,15 @@ def split_clusters(spec: Specimen, active: np.ndarray, gone: np.ndarray, anchors
     is_t[spec.top] = True
     leave: list[np.ndarray] = []
     new_anchor: list[int] = []
+    has_ux = np.zeros(N, bool)
+    for dofs in (spec.fixed_dofs, spec.loaded_dofs):
+        has_ux[dofs[dofs % 3 == 0] // 3] = True
     x = spec.packing.x[:, 0]
     for comp in np.unique(lab[lab >= 0]):
         members = np.flatnonzero(lab == comp)
         if not (is_b[members].any() and is_t[members].any()):
             leave.append(members)
-        elif not anchors[members].any():
+        elif not (anchors[members].any() or has_ux[members].any()):
             bs = members[is_b[members]]
             new_anchor.append(int(bs[np.lexsort((bs, x[bs]))[0]]))
     left = np.concatenate(leave) if leave else np.zeros(0, np.int64)

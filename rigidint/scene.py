@@ -27,7 +27,12 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], Any]]] = {
     },
     "material": {"E": (_NUM, 2.84e6), "G": (_NUM, 1.42e6), "ft": (_NUM, 355.0)},
     "interfaces": {"beta": (_NUM, 1.2)},
-    "notch": {"depth": (_NUM, 0.0), "y": ((*_NUM, str), "auto")},
+    "notch": {
+        "depth": (_NUM, 0.0),
+        "y": ((*_NUM, str), "auto"),
+        "edge": ((str,), "left"),
+        "x": ((*_NUM, str), "auto"),
+    },
     "particles": {
         "gradation": ((str,), "paper1987"),
         "seed": ((int,), 0),
@@ -54,6 +59,10 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], Any]]] = {
     },
 }
 TOP_LEVEL = {"title": (str,), "description": (str,)}
+#: keys of each [[supports]] entry (an array of tables); none given: MODEL.md's tension specimen
+SUPPORT_KEYS = ("region", "ux", "uy", "rotation", "anchor")
+SUPPORT_VALUES = ("free", "fixed", "load", "-load")
+REGIONS = ("bottom", "top", "left", "right")
 
 
 @dataclass(frozen=True)
@@ -74,7 +83,7 @@ class Scene:
 
     def with_values(self, **dotted: Any) -> Scene:
         """A copy with ``{"table.key": value}`` changes, validated like a file."""
-        raw = {t: dict(v) for t, v in self.values.items()}
+        raw: dict[str, Any] = self.as_dict()
         for k, v in dotted.items():
             t, key = _split_key(k)
             raw[t][key] = v
@@ -84,7 +93,7 @@ class Scene:
         return Path(self.source).parent if self.source else Path.cwd()
 
     def as_dict(self) -> dict[str, Any]:
-        return {t: dict(v) for t, v in self.values.items()}
+        return {t: (dict(v) if isinstance(v, dict) else list(v)) for t, v in self.values.items()}
 
 
 def _split_key(dotted: str) -> tuple[str, str]:
@@ -118,7 +127,7 @@ def load_scene(path: str | Path, overrides: list[str] | None = None) -> Scene:
         if not isinstance(v, str):
             raise RigidintError(f"scene: {k} must be a string")
     for k, v in raw.items():
-        if not isinstance(v, dict):
+        if not isinstance(v, dict) and k != "supports":
             raise RigidintError(f"scene: unknown key {k!r} (tables: {', '.join(SCHEMA)})")
     for item in overrides or []:
         key, sep, value = item.partition("=")
@@ -146,7 +155,7 @@ def parse_value(text: str) -> Any:
 def _validate(raw: dict[str, Any], base: Path) -> dict[str, dict[str, Any]]:
     out: dict[str, dict[str, Any]] = {}
     for t in raw:
-        if t not in SCHEMA:
+        if t not in SCHEMA and t != "supports":
             raise RigidintError(f"scene: unknown table [{t}] (tables: {', '.join(SCHEMA)})")
     for t, keys in SCHEMA.items():
         given = raw.get(t, {})
@@ -160,7 +169,57 @@ def _validate(raw: dict[str, Any], base: Path) -> dict[str, dict[str, Any]]:
             v = given.get(k, default)
             table[k] = _check(f"{t}.{k}", v, types)
         out[t] = table
+    out["supports"] = _supports(raw.get("supports", []))
     _check_ranges(out, base)
+    return out
+
+
+def _supports(given: Any) -> list[dict[str, Any]]:
+    if not isinstance(given, list) or not all(isinstance(g, dict) for g in given):
+        raise RigidintError("supports: must be an array of tables, [[supports]]")
+    out = []
+    for k, g in enumerate(given):
+        name = f"supports[{k}]"
+        for key in g:
+            if key not in SUPPORT_KEYS:
+                raise RigidintError(
+                    f"{name}: unknown key {key!r} (keys: {', '.join(SUPPORT_KEYS)})"
+                )
+        region = g.get("region")
+        if isinstance(region, str):
+            if region not in REGIONS:
+                raise RigidintError(
+                    f"{name}.region: {region!r} is not an edge ({', '.join(REGIONS)}) "
+                    "nor a box [x0, y0, x1, y1]"
+                )
+        elif not (
+            isinstance(region, list)
+            and len(region) == 4
+            and all(isinstance(v, _NUM) and not isinstance(v, bool) for v in region)
+            and region[0] < region[2]
+            and region[1] < region[3]
+        ):
+            raise RigidintError(
+                f"{name}.region: need an edge ({', '.join(REGIONS)}) or a box [x0, y0, x1, y1] "
+                f"with x0 < x1, y0 < y1, got {region!r}"
+            )
+        entry: dict[str, Any] = {
+            "region": region if isinstance(region, str) else [float(v) for v in region]
+        }
+        for c in ("ux", "uy", "rotation"):
+            v = g.get(c, "free")
+            if v not in SUPPORT_VALUES:
+                raise RigidintError(
+                    f"{name}.{c}: {v!r} unknown (one of: {', '.join(SUPPORT_VALUES)})"
+                )
+            entry[c] = v
+        anchor = g.get("anchor", False)
+        if not isinstance(anchor, bool):
+            raise RigidintError(f"{name}.anchor: expected true/false, got {anchor!r}")
+        entry["anchor"] = anchor
+        out.append(entry)
+    if out and not any(e[c] in ("load", "-load") for e in out for c in ("ux", "uy", "rotation")):
+        raise RigidintError('supports: no support is loaded ("load" or "-load")')
     return out
 
 
@@ -209,10 +268,19 @@ def _check_ranges(v: dict[str, dict[str, Any]], base: Path) -> None:
         raise RigidintError(f"interfaces.beta: must be > 1, got {v['interfaces']['beta']}")
     if v["notch"]["depth"] < 0:
         raise RigidintError(f"notch.depth: must be >= 0, got {v['notch']['depth']}")
-    if s["width"] != "auto" and v["notch"]["depth"] >= s["width"]:
+    if v["notch"]["edge"] == "bottom" and v["notch"]["depth"] >= s["height"]:
+        raise RigidintError(
+            f"notch.depth: {v['notch']['depth']} must be less than specimen.height {s['height']}"
+        )
+    if v["notch"]["edge"] == "left" and s["width"] != "auto" and v["notch"]["depth"] >= s["width"]:
         raise RigidintError(
             f"notch.depth: {v['notch']['depth']} must be less than specimen.width {s['width']}"
         )
+    if v["notch"]["edge"] not in ("left", "bottom"):
+        raise RigidintError(f"notch.edge: {v['notch']['edge']!r} unknown (left or bottom)")
+    nx = v["notch"]["x"]
+    if nx != "auto" and s["width"] != "auto" and not 0 < nx < s["width"]:
+        raise RigidintError(f"notch.x: must be inside (0, width = {s['width']}), got {nx}")
     ny = v["notch"]["y"]
     if ny != "auto" and not 0 < ny < s["height"]:
         raise RigidintError(f"notch.y: must be inside (0, height = {s['height']}), got {ny}")

@@ -117,10 +117,7 @@ def residual(eng: Engine, k: int) -> float:
     """||K_FF u_F - f_F|| / ||f_F|| of the reference solution at event k, after its cracks."""
     st = eng.state_at(k)
     K = stiffness(eng.B, row_stiffness(eng.spec, st.cracked, st.gone))
-    free = np.repeat(st.active, 3)
-    free[3 * eng.spec.bottom + 1] = False
-    free[3 * eng.spec.top + 1] = False
-    free[3 * eng.spec.anchor] = False
+    free = eng.spec.free_mask(st.active, np.zeros_like(st.active))
     u = st.u.reshape(-1)
     r = (K @ u)[free]
     up = u.copy()

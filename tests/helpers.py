@@ -56,4 +56,7 @@ def unpruned_specimen(packing: Packing, beta: float, material=Material()) -> Spe
         bottom=bottom,
         top=top,
         anchor=int(bottom[0]),
+        fixed_dofs=np.sort(np.concatenate([3 * bottom + 1, [3 * int(bottom[0])]])),
+        loaded_dofs=3 * top + 1,
+        load_sign=np.ones(len(top)),
     )
