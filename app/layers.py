@@ -49,21 +49,25 @@ def srgb_to_linear(rgb: np.ndarray) -> np.ndarray:
 class Cells:
     """All particle cells of a specimen, triangulated once (fans of the convex polygons)."""
 
-    vertices: np.ndarray  # (V, 2) float64, in
+    vertices: np.ndarray  # (V, 2) float64, in (cells shrunk by CELL_INSET about their disc)
     faces: np.ndarray  # (F, 3) int64: vertex ids
     owner: np.ndarray  # (V,) int64: particle id of each vertex
     polygons: list[np.ndarray]  # per particle (K, 2), in (empty (0, 2) when clipped away)
 
 
+CELL_INSET = 0.04  # the mesh draws each cell shrunk by this fraction: the gaps outline the cells
+
+
 def build_cells(spec: Specimen) -> Cells:
     polys = particle_cells(spec)
+    x = spec.packing.x
     verts, faces, owner = [], [], []
     base = 0
     for p, poly in enumerate(polys):
         k = len(poly)
         if k < 3:
             continue
-        verts.append(poly)
+        verts.append(x[p] + (1.0 - CELL_INSET) * (poly - x[p]))
         owner.append(np.full(k, p))
         t = np.arange(1, k - 1)
         faces.append(np.column_stack([np.zeros(k - 2, int), t, t + 1]) + base)

@@ -209,3 +209,19 @@ def test_cracks_are_sent_in_chunks_and_rebuilt_when_going_back(app):
     assert app.sim.wait_idle(10)
     n3 = len(app.sim.last_frame.lines.cracked)
     assert len(v._chunks) == n3 // CRACK_CHUNK and len(v._tail) == n3 % CRACK_CHUNK
+
+
+def test_cell_classes_mark_particles_that_left(app):
+    from app.layers import cell_classes, cell_vertex_colors
+
+    f = app.sim.last_frame
+    active = f.spec.kept.copy()
+    gone = np.flatnonzero(active)[:5]
+    active[gone] = False
+    cls = cell_classes(f.spec, active)
+    assert set(cls[gone]) == {"left"}
+    edge = np.setdiff1d(np.concatenate([f.spec.top, f.spec.bottom]), gone)
+    assert set(cls[edge]) == {"edge_particle"}
+    colors = cell_vertex_colors(f.cells, cls)
+    left_rgb = colors[np.isin(f.cells.owner, gone)][:, :3]
+    assert len(np.unique(left_rgb, axis=0)) == 1
