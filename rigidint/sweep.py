@@ -410,6 +410,13 @@ def _check_manifest(out: Path, plan: Plan) -> None:
                 f"--out: {path} is not a sweep manifest; use another --out"
             ) from None
         for t, keys in current.items():
+            if not isinstance(keys, dict):  # [[supports]]: compared whole
+                if old.get(t, []) != keys:
+                    raise RigidintError(
+                        f"--out: {out} holds a sweep of another scene ([[{t}]] differ); "
+                        "use another --out"
+                    )
+                continue
             for k, v in keys.items():
                 if old.get(t, {}).get(k) != v:
                     raise RigidintError(

@@ -22,7 +22,7 @@ from rigidint.network import build_network
 from rigidint.packing import Packing
 from rigidint.pipeline import build, make_engine, make_packing
 from rigidint.scene import load_scene
-from rigidint.specimen import Material, Notch, build_specimen
+from rigidint.specimen import TENSION, Material, Notch, build_specimen
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 ALL = sorted(p.name for p in SCENES.glob("*.toml"))
@@ -45,7 +45,12 @@ def small(name: str, events: int = SMALL_EVENTS):
 
 def admissible_stiffness(spec) -> float:
     """2U / w^2 of a kinematically admissible field: u_y linear in y between the supports,
-    u_x = omega = 0. The true elastic stiffness minimizes the energy, so it is no larger."""
+    u_x = omega = 0. The true elastic stiffness minimizes the energy, so it is no larger.
+    Other supports ([[supports]]): the loaded discs move, all others stay (a looser bound)."""
+    if spec.supports != TENSION:
+        v = kinematic_matrix(spec) @ spec.unit_displacement()
+        k = row_stiffness(spec, np.zeros(spec.m, bool), np.zeros(spec.m, bool))
+        return float(np.sum(k * v * v))
     x = spec.packing.x
     yb, yt = x[spec.bottom, 1].max(), x[spec.top, 1].min()
     u = np.zeros((spec.packing.n, 3))
@@ -74,7 +79,8 @@ def test_scene_runs_small(name):
     stiff = first.P_peak / first.w
     bound = admissible_stiffness(spec)
     assert 0 < stiff <= bound * (1 + 1e-9)
-    assert stiff > 0.2 * bound  # measured 0.35 (beta 1.05) to 0.98 (lattice)
+    if spec.supports == TENSION:
+        assert stiff > 0.2 * bound  # measured 0.35 (beta 1.05) to 0.98 (lattice)
     prev = None
     for ev in events:
         assert ev.P_after <= ev.P_peak * (1 + 1e-9) + 1e-9  # removing springs only softens
