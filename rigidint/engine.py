@@ -70,6 +70,7 @@ class Engine:
         self._Bt_top = self.Bt[:, self._top_rows].tocsr()
         self.crack_energy = spec.strength**2 / (2 * spec.kn)
         self.history: list[Event] = []
+        self.max_residual = 0.0  # largest relative equilibrium residual of any state solved
         self.finished = False
         self.stop_reason = ""
         # crack state
@@ -112,6 +113,7 @@ class Engine:
             u, _ = regularized_solve(self.B, self.Bt, self.u0, k, free)
             self.solver.regularized_solves += 1
             out, res = self._forces(u, k, free)
+        self.max_residual = max(self.max_residual, res)
         if not res <= RESIDUAL_TOL:
             raise RigidintError(
                 f"solver: event {len(self.history) + 1}: no equilibrium solution "

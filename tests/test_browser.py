@@ -39,19 +39,11 @@ SCREENSHOT = Path(__file__).resolve().parent.parent / "docs" / "explorer.png"
 
 
 @pytest.fixture(scope="module")
-def browser():
+def playwright():
     if not Path(CHROMIUM).exists():
         pytest.fail(f"{CHROMIUM} missing: apt-get install chromium (.ci/run does)")
-    with sync_api.sync_playwright() as pw, tempfile.TemporaryDirectory() as tmp:
-        ctx = pw.chromium.launch_persistent_context(
-            tmp,
-            executable_path=CHROMIUM,
-            args=FLAGS,
-            headless=True,
-            viewport={"width": 1400, "height": 900},
-        )
-        yield ctx
-        ctx.close()
+    with sync_api.sync_playwright() as pw:
+        yield pw
 
 
 @pytest.fixture
@@ -62,6 +54,23 @@ def app():
     yield a
     a.close()
     server.stop()
+
+
+@pytest.fixture
+def browser(playwright, app):
+    """A fresh browser per test, closed before the app's server stops (else stop() waits 6 s
+    for the browser's idle connections)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        ctx = playwright.chromium.launch_persistent_context(
+            tmp,
+            executable_path=CHROMIUM,
+            args=FLAGS,
+            headless=True,
+            viewport={"width": 1400, "height": 900},
+            accept_downloads=True,
+        )
+        yield ctx
+        ctx.close()
 
 
 def open_page(browser, app):
@@ -173,6 +182,10 @@ def test_step_adds_exactly_one_event_and_the_plots_get_it(browser, app):
     assert number_input(page, "Event").input_value() == "1"
     settle(page, 0.3)
     assert plot.screenshot() != before  # the curve now has its first secant
+    with page.expect_download(timeout=10000) as dl:  # and the export has it too
+        page.get_by_role("button", name="Curve (CSV)").click()
+    rows = Path(dl.value.path()).read_text().splitlines()
+    assert rows[0].startswith("event,w,P_peak") and len(rows) == 2
     page.close()
 
 

@@ -79,3 +79,42 @@ def test_batch_mode_is_approximate_but_close():
     p_approx = max(e.P_peak for e in approx)
     assert abs(p_approx / p_exact - 1) < 0.05
     assert np.isfinite([e.W_f for e in approx]).all()
+
+
+@pytest.mark.parametrize("engine", ["reference", *FAST])
+def test_particle_that_loses_its_load_path_leaves(engine):
+    """A disc hanging on two interfaces leaves when both crack: decided from the crack state."""
+    import dataclasses
+
+    spec = build(default_scene().with_values(**{"notch.depth": 4.0}))
+    deg = np.bincount(np.concatenate([spec.i, spec.j]), minlength=spec.packing.n)
+    probe = Engine(spec, StopRules(max_events=1), "reference")
+    Qn = probe._unit[1]
+    # a kept disc with exactly two interfaces, both in tension, away from the supports
+    cands = [
+        p
+        for p in np.flatnonzero(spec.kept & (deg == 2))
+        if p not in spec.bottom
+        and p not in spec.top
+        and np.all(Qn[(spec.i == p) | (spec.j == p)] > 0)
+    ]
+    assert cands, "the paper specimen has such a disc"
+    p = int(cands[0])
+    own = np.flatnonzero((spec.i == p) | (spec.j == p))
+    strength = spec.strength.copy()
+    # equal and far the highest ratios: both crack together, in the first event (one alone would
+    # leave the disc statically determinate, carrying nothing, and never cracking the other)
+    strength[own] = Qn[own] / (10 * np.max(Qn / spec.strength))
+    weak = dataclasses.replace(spec, strength=strength)
+    eng = Engine(weak, StopRules(max_events=30), engine)
+    hist = list(eng.run())
+    left_at = [ev.index for ev in hist if p in ev.left]
+    assert left_at, "the disc left the system"
+    k = left_at[0]
+    assert k == 1 and set(own) == set(hist[0].cracked)
+    st = eng.state_at(k)
+    assert not st.active[p] and st.gone[own].all()
+    ref = list(Engine(weak, StopRules(max_events=30), "reference").run())
+    assert [e.cracked for e in ref] == [e.cracked for e in hist]
+    assert [e.left for e in ref] == [e.left for e in hist]
+    assert np.allclose([e.P_after for e in ref], [e.P_after for e in hist], rtol=1e-9)
