@@ -50,6 +50,7 @@ class Rigidity:
         for dofs in (spec.fixed_dofs, spec.loaded_dofs):
             bc[dofs // 3, dofs % 3, dofs % 3] = 1.0
         self.bc = bc
+        self.bc_rows = np.rint(np.trace(bc, axis1=1, axis2=2)).astype(np.int64)
 
     def loose(
         self,
@@ -72,6 +73,11 @@ class Rigidity:
             todo = todo[active[todo]]
             if not len(todo):
                 break
+            # rank < 3 and rank == rows needs rows <= 2: count rows first (cheap), then test
+            # only those few particles
+            todo = todo[self._rows(todo, cracked, gone, extra_bc) <= 2]
+            if not len(todo):
+                break
             gram, rows = self._gram(todo, cracked, gone, extra_bc)
             lam = np.linalg.eigvalsh(gram)
             rank = np.sum(lam > RANK_TOL * np.maximum(lam[:, 2:], 1e-300), axis=1)
@@ -86,6 +92,17 @@ class Rigidity:
             nb = np.concatenate([self.spec.i[es], self.spec.j[es]])
             todo = np.unique(nb[active[nb]])
         return np.array(sorted(out), dtype=np.int64)
+
+    def _rows(self, ps: np.ndarray, cracked, gone, extra_bc) -> np.ndarray:
+        """Number of intact constraint rows of each particle in ``ps``."""
+        rows = self.bc_rows[ps].copy()
+        if extra_bc is not None:
+            rows += (extra_bc[ps] > 0) & (self.bc[ps, 0, 0] == 0)
+        for k, p in enumerate(ps.tolist()):
+            e = self.inc_e[self.inc_ptr[p] : self.inc_ptr[p + 1]]
+            live = ~gone[e]
+            rows[k] += int(np.count_nonzero(live)) + int(np.count_nonzero(live & ~cracked[e]))
+        return rows
 
     def _gram(self, ps: np.ndarray, cracked, gone, extra_bc) -> np.ndarray:
         lo, hi = self.inc_ptr[ps], self.inc_ptr[ps + 1]
