@@ -25,9 +25,8 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import maximum_flow
 
 from .engine import Engine
-from .gradation import Gradation
 from .instants import Instant, pick_instants
-from .pipeline import build, make_engine
+from .pipeline import build, gradation, make_engine
 from .scene import Scene
 from .specimen import Specimen
 
@@ -143,14 +142,7 @@ def largest_diameter(scene: Scene, spec: Specimen) -> float:
     p = scene["particles"]
     if p["file"]:
         return float(2 * spec.packing.r[spec.kept].max())
-    g = Gradation(
-        p["gradation"],
-        p["d_min"],
-        p["d_max"],
-        p["q"],
-        None if p["aggregate_fraction"] == "auto" else p["aggregate_fraction"],
-    )
-    return float(g.largest_diameter)
+    return float(gradation(scene).largest_diameter)
 
 
 @dataclass(frozen=True)

@@ -39,19 +39,21 @@ def packing_key(scene: Scene) -> tuple:
     )
 
 
+def gradation(scene: Scene) -> Gradation:
+    """The scene's size distribution."""
+    p = scene["particles"]
+    fraction = p["aggregate_fraction"]
+    return Gradation(
+        p["gradation"], p["d_min"], p["d_max"], p["q"], None if fraction == "auto" else fraction
+    )
+
+
 def make_packing(scene: Scene) -> Packing:
     s, p = scene["specimen"], scene["particles"]
     width = None if s["width"] == "auto" else s["width"]
     if p["file"]:
         return read_particles(p["file"], width, s["height"])
-    grad = Gradation(
-        p["gradation"],
-        p["d_min"],
-        p["d_max"],
-        p["q"],
-        None if p["aggregate_fraction"] == "auto" else p["aggregate_fraction"],
-    )
-    return pack(grad, width, s["height"], p["seed"], tuple(p["gap"]))
+    return pack(gradation(scene), width, s["height"], p["seed"], tuple(p["gap"]))
 
 
 def make_specimen(scene: Scene, packing: Packing, network: Network) -> Specimen:
