@@ -18,7 +18,7 @@ from rigidint.cells import (
     polyline_segments,
 )
 from rigidint.engine import State
-from rigidint.specimen import Specimen
+from rigidint.specimen import LOAD, NEG_LOAD, Specimen
 
 #: sRGB colors (0-255) of the layers; the legend in the panel uses the same ones
 COLORS = {
@@ -30,8 +30,8 @@ COLORS = {
     "band80": (215, 20, 30),  # >= 80 %
     "crack": (20, 20, 20),
     "notch": (120, 0, 140),
-    "support": (0, 120, 60),  # bottom edge, u_y = 0
-    "load": (200, 0, 120),  # top edge, u_y = w
+    "support": (0, 120, 60),  # a support region that holds (tension: the bottom edge, u_y = 0)
+    "load": (200, 0, 120),  # a region moved by w (tension: the top edge, u_y = w)
 }
 #: line widths (screen pixels) of the force bands: the paper's dotted / dashed / solid
 BAND_WIDTH = (1.5, 3.0, 5.0)
@@ -124,20 +124,38 @@ def build_lines(spec: Specimen, state: State) -> Lines:
 
 
 def frame_segments(spec: Specimen) -> dict[str, np.ndarray]:
-    """Static lines: the notch, the supported bottom edge and the loaded top edge, (n, 2, 2)."""
+    """Static lines, (n, 2, 2) each: the specimen outline, the support regions that only hold
+    ("support"), those that move with w ("load"), and the notch."""
     p = spec.packing
     W, H = p.width, p.height
-    out = {
-        "support": np.array([[[0.0, 0.0], [W, 0.0]]]),
-        "load": np.array([[[0.0, H], [W, H]]]),
-        "outline": np.array([[[0.0, 0.0], [0.0, H]], [[W, 0.0], [W, H]]]),
+    edges = {
+        "bottom": [[0.0, 0.0], [W, 0.0]],
+        "top": [[0.0, H], [W, H]],
+        "left": [[0.0, 0.0], [0.0, H]],
+        "right": [[W, 0.0], [W, H]],
     }
+    out: dict[str, list] = {"support": [], "load": []}
+    for sup in spec.supports:
+        loaded = any(c in (LOAD, NEG_LOAD) for c in (sup.ux, sup.uy, sup.rotation))
+        reg = sup.region
+        if isinstance(reg, str):
+            segs = [edges[reg]]
+        else:  # a box [x0, y0, x1, y1]
+            x0, y0, x1, y1 = reg
+            segs = [
+                [[x0, y0], [x1, y0]],
+                [[x1, y0], [x1, y1]],
+                [[x1, y1], [x0, y1]],
+                [[x0, y1], [x0, y0]],
+            ]
+        out["load" if loaded else "support"].extend(segs)
+    res = {k: np.array(v, float).reshape(-1, 2, 2) for k, v in out.items()}
+    res["outline"] = np.array([edges["left"], edges["right"], edges["bottom"], edges["top"]])
     if spec.notch.depth > 0:
-        y = spec.notch.level(H)
-        out["notch"] = np.array([[[0.0, y], [spec.notch.depth, y]]])
+        res["notch"] = spec.notch.segment(W, H)[None]
     else:
-        out["notch"] = np.zeros((0, 2, 2))
-    return out
+        res["notch"] = np.zeros((0, 2, 2))
+    return res
 
 
 def lift(seg: np.ndarray, z: float) -> np.ndarray:

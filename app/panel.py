@@ -50,8 +50,8 @@ def legend_html() -> str:
             f'border:1px solid #999;vertical-align:middle"></span> {label}'
         )
     for name, label in (
-        ("support", "bottom edge: u<sub>y</sub> = 0"),
-        ("load", "top edge: u<sub>y</sub> = w"),
+        ("support", "support (tension: bottom edge, u<sub>y</sub> = 0)"),
+        ("load", "loaded (tension: top edge, u<sub>y</sub> = w)"),
         ("notch", "notch"),
     ):
         rows.append(
@@ -192,6 +192,7 @@ class Panel:
         )
         sc = sim.scene
         p = sc["particles"]
+        self._width0 = sc["specimen"]["width"]  # the scene file's width ("auto" or a number)
         with gui.add_folder("Specimen"):
             self.gradation = gui.add_dropdown(
                 "Gradation", options=("paper1987", "fuller"), initial_value=p["gradation"]
@@ -257,13 +258,7 @@ class Panel:
         self._bind(self.d_max, "particles.d_max", float)
         self._bind(self.d_min, "particles.d_min", float)
         self._bind(self.q, "particles.q", float)
-
-        @self.gradation.on_update
-        def _(e: viser.GuiEvent) -> None:
-            fuller = self.gradation.value == "fuller"
-            for h in (self.d_max, self.d_min, self.q):
-                h.disabled = not fuller
-            self._apply(e, "particles.gradation", self.gradation.value, self.gradation)
+        self.gradation.on_update(self._on_gradation)
 
         self.csv.on_click(self._send(lambda f: ("rigidint_curve.csv", export.curve_csv(f))))
         self.svg.on_click(
@@ -283,21 +278,41 @@ class Panel:
                 "rigidint_view.png", export.png_bytes(img), save_immediately=True
             )
 
+    def _on_gradation(self, e: viser.GuiEvent) -> None:
+        """A preset; a Fuller grading needs a fixed width (the paper's is "auto": take the one
+        packed now); switching back restores the scene file's width."""
+        g = self.gradation.value
+        sc = self.sim.scene
+        if sc.get("particles.gradation") != g:
+            changes: dict[str, Any] = {"particles.gradation": g}
+            frame = self.sim.last_frame
+            if g == "fuller" and sc.get("specimen.width") == "auto" and frame is not None:
+                changes["specimen.width"] = round(frame.spec.packing.width, 2)
+            if g == "paper1987" and self._width0 == "auto":
+                changes["specimen.width"] = "auto"
+            if not self._apply(e, changes, self.gradation):
+                return  # (put back, which called this again)
+        for h in (self.d_max, self.d_min, self.q):
+            h.disabled = g != "fuller"
+
     def _bind(self, handle, key: str, cast: Callable[[Any], Any]) -> None:
         @handle.on_update
         def _(e: viser.GuiEvent) -> None:
-            self._apply(e, key, cast(handle.value), handle)
+            self._apply(e, {key: cast(handle.value)}, handle)
 
-    def _apply(self, e: viser.GuiEvent, key: str, value: Any, handle) -> None:
+    def _apply(self, e: viser.GuiEvent, changes: dict[str, Any], handle) -> bool:
+        """Ask for the changed scene; if invalid, tell that browser and put ``handle`` back."""
         try:
-            self.sim.update_scene(**{key: value})
-        except RigidintError as exc:  # invalid: tell that client, put the value back
+            self.sim.update_scene(**changes)
+            return True
+        except RigidintError as exc:
             self.sim.note_error(str(exc))
             if e.client is not None:
                 e.client.add_notification(
                     "Not applied", str(exc), auto_close_seconds=6, color="red"
                 )
-            handle.value = self.sim.scene.get(key)
+            handle.value = self.sim.scene.get(next(iter(changes)))
+            return False
 
     def _send(self, make: Callable[[Frame], tuple[str, bytes]]):
         def cb(e: viser.GuiEvent) -> None:

@@ -90,7 +90,7 @@ class View:
     def _update_frame(self, frame: Frame) -> None:
         spec = frame.spec
         p = spec.packing
-        key = (p.width, p.height, spec.notch.depth, spec.notch.level(p.height))
+        key = (p.width, p.height, spec.notch, spec.supports)
         if key == self._frame_key:
             return
         self._frame_key = key

@@ -225,3 +225,19 @@ def test_cell_classes_mark_particles_that_left(app):
     colors = cell_vertex_colors(f.cells, cls)
     left_rgb = colors[np.isin(f.cells.owner, gone)][:, :3]
     assert len(np.unique(left_rgb, axis=0)) == 1
+
+
+def test_fuller_preset_fixes_the_width_and_back(app):
+    app.panel.gradation.value = "fuller"
+    assert app.sim.wait_idle(20)
+    info, sc = app.sim.info(), app.sim.scene
+    assert not info["error"], info["error"]
+    assert sc.get("specimen.width") != "auto" and sc.get("particles.gradation") == "fuller"
+    assert not app.panel.d_max.disabled and info["particles"] > 264
+    app.panel.d_max.value = 1.2  # a Fuller input now changes the packing
+    assert app.sim.wait_idle(20)
+    assert app.sim.info()["runs"]["packing"] == 3
+    app.panel.gradation.value = "paper1987"
+    assert app.sim.wait_idle(20)
+    assert app.sim.scene.get("specimen.width") == "auto" and app.panel.d_max.disabled
+    assert app.sim.info()["particles"] == 264
