@@ -30,6 +30,7 @@ class Case:
     name: str
     spec: Any  # () -> Specimen
     events: int
+    ref_events: int | None = None  # the reference runs only the first events of long cases
 
 
 def lattice(
@@ -92,6 +93,25 @@ def cases(quick: bool = True) -> list[Case]:
     if not quick:
         out.append(
             Case(
+                "every event to separation (Fuller 24 x 24 in, ~3k discs)",
+                lambda: build(
+                    default_scene().with_values(
+                        **{
+                            "particles.gradation": "fuller",
+                            "particles.d_min": 0.25,
+                            "particles.d_max": 1.0,
+                            "specimen.width": 24.0,
+                            "specimen.height": 24.0,
+                            "notch.depth": 6.0,
+                        }
+                    )
+                ),
+                100_000,
+                ref_events=300,
+            )
+        )
+        out.append(
+            Case(
                 "size ratio 1:50 (Fuller 0.04-2 in)",
                 lambda: build(
                     default_scene().with_values(
@@ -130,7 +150,7 @@ def check(case: Case, engine: str = "auto") -> dict[str, Any]:
     t0 = time.perf_counter()
     spec = case.spec()
     stop = StopRules(max_events=case.events)
-    ref_e = Engine(spec, stop, "reference")
+    ref_e = Engine(spec, StopRules(max_events=case.ref_events or case.events), "reference")
     ref = list(ref_e.run())
     fast_e = Engine(spec, stop, engine)
     fast = list(fast_e.run())
@@ -150,7 +170,9 @@ def check(case: Case, engine: str = "auto") -> dict[str, Any]:
     sample = sorted({1, max(1, n // 2), n}) if n else []
     res = max((residual(ref_e, k) for k in sample), default=0.0)
     finite = all(np.isfinite([e.w, e.P_peak, e.P_after, e.W_f]).all() for e in fast)
-    ok = first is None and len(ref) == len(fast) and err < 1e-9 and res < 1e-8 and finite
+    res = max(res, fast_e.max_residual)  # every state of the fast run is checked too
+    same_length = len(ref) == len(fast) or (case.ref_events is not None and len(ref) == n)
+    ok = first is None and same_length and err < 1e-9 and res < 1e-8 and finite
     return {
         "case": case.name,
         "particles": spec.n_kept,
