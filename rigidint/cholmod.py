@@ -78,7 +78,8 @@ class CholmodSolver:
         return bool(np.linalg.norm(r) <= RESIDUAL_TOL * self.b_norm)
 
     def solve(self, k: np.ndarray, free: np.ndarray, changed: np.ndarray | None) -> np.ndarray:
-        fresh = changed is None or self._factor is None or not np.array_equal(free, self.free)
+        # a changed free set always comes with changed=None (the engine's contract)
+        fresh = changed is None or self._factor is None
         x = None
         if not fresh:
             assert changed is not None
@@ -92,7 +93,7 @@ class CholmodSolver:
                         C = self.Bf[sel].T.multiply(np.sqrt(np.abs(k[sel] - self.k[sel])))
                         self._factor.update_inplace(csc_matrix(C), subtract=sign < 0)
                         self.updates += len(sel)
-                self.k = k.copy()
+                self.k[rows] = k[rows]
                 x = self._factor(self._rhs(k))
                 if not self._ok(x, k):
                     x = None

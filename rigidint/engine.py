@@ -67,7 +67,9 @@ class Engine:
         self._load_dofs, self._load_sign = spec.loaded_dofs, spec.load_sign
         self._Bu0 = self.B @ self.u0
         self._top_rows = np.flatnonzero(self._Bu0)
-        self._Bt_top = self.Bt[:, self._top_rows].tocsr()
+        Bt_top = self.Bt[:, self._top_rows].tocsr()
+        self._f_dofs = np.flatnonzero(np.diff(Bt_top.indptr))  # DOFs where f can be nonzero
+        self._Bt_top = Bt_top[self._f_dofs]
         self.crack_energy = spec.strength**2 / (2 * spec.kn)
         self.history: list[Event] = []
         self.max_residual = 0.0  # largest relative equilibrium residual of any state solved
@@ -84,16 +86,22 @@ class Engine:
         self._released = 0.0
         self._peak = (0.0, 0.0)  # (P_peak, w) of the highest load so far
         self._pending: np.ndarray | None = None  # rows changed since the last solve
+        self._free_cache: np.ndarray | None = None
+        self._krows = row_stiffness(spec, self.cracked, self.gone)
         self._settle(np.flatnonzero(spec.kept))
         self._unit = self._solve()
         self._P0 = self._unit[3]  # lbf/in: initial secant stiffness
 
     # -- the state ---------------------------------------------------------------------------
     def _free(self) -> np.ndarray:
-        return self.spec.free_mask(self.active, self.anchors)
+        """(3N,) bool, cached: it changes only when particles leave (``_pending`` is None)."""
+        if self._pending is None or self._free_cache is None:
+            self._free_cache = self.spec.free_mask(self.active, self.anchors)
+        return self._free_cache
 
     def _k(self) -> np.ndarray:
-        return row_stiffness(self.spec, self.cracked, self.gone)
+        """(2m,) row stiffness of the current crack state, kept up to date by crack/remove."""
+        return self._krows
 
     def _solve(self):
         """Solve the current state for w = 1 and check its equilibrium, whatever the solver.
@@ -126,7 +134,7 @@ class Engine:
         r = self.Bt @ q  # nodal forces: reactions on prescribed DOFs, residual on free ones
         P = float(r[self._load_dofs] @ self._load_sign)  # reactions on the loaded DOFs
         f = self._Bt_top @ (k[self._top_rows] * self._Bu0[self._top_rows])
-        f_norm = float(np.linalg.norm(f[free]))
+        f_norm = float(np.linalg.norm(f[free[self._f_dofs]]))
         res = float(np.linalg.norm(r[free])) / (f_norm if f_norm > 0 else 1.0)
         if not np.all(np.isfinite(u)):
             res = np.inf
@@ -166,6 +174,8 @@ class Engine:
         es = np.concatenate([r.inc_e[r.inc_ptr[p] : r.inc_ptr[p + 1]] for p in ps])
         es = es[~self.gone[es]]
         self.gone[es] = True
+        self._krows[2 * es] = 0.0
+        self._krows[2 * es + 1] = 0.0
         self._pending = None  # the free set changed: start the linear algebra over
 
     # -- stepping ----------------------------------------------------------------------------
@@ -189,6 +199,7 @@ class Engine:
         crack = np.flatnonzero(s >= Y * (1 - self.tie_tol))
         P_peak = P * w_c
         self.cracked[crack] = True
+        self._krows[2 * crack] = 0.0
         self._W_f += float(self.crack_energy[crack].sum())
         if self._pending is not None:
             self._pending = np.concatenate([self._pending, 2 * crack])

@@ -31,7 +31,9 @@ class Solver(Protocol):
     regularized_solves: int
 
     def solve(self, k: np.ndarray, free: np.ndarray, changed: np.ndarray | None) -> np.ndarray:
-        """(3N,) displacements for w = 1; k (2m,) row stiffness; free (3N,) bool."""
+        """(3N,) displacements for w = 1; k (2m,) row stiffness; free (3N,) bool. ``changed``
+        is None whenever ``free`` differs from the last call; k may be modified by the caller
+        after the call (a solver keeps its own copy)."""
         ...
 
 

@@ -99,7 +99,6 @@ class LowRankSolver:
         fresh = (
             changed is None
             or self._lu is None
-            or not np.array_equal(free, self.free)
             or self.n_up + len(changed) > self.restart
         )
         if not fresh:
