@@ -13,6 +13,7 @@ from pathlib import Path
 
 import viser
 
+from rigidint.errors import RigidintError
 from rigidint.scene import Scene, default_scene, load_scene
 
 from .panel import Panel
@@ -59,6 +60,7 @@ def build_app(
     """Set up the explorer on ``server`` and start its solver worker (default: the paper's scene).
 
     ``autorun=False`` starts paused at event 0 (tests); ``speed`` is in events per second.
+    Returns once the first frame is sent; a scene that cannot be built raises RigidintError.
     """
     scene = scene or open_scene(scene_path)
     sim = Simulation(scene, fps=fps, speed=speed, autorun=autorun)
@@ -67,7 +69,10 @@ def build_app(
     app = App(server, sim, view, panel)
     sim.on_frame = app.on_frame
     sim.start()
-    sim.wait_frames(1, timeout=30.0)  # the camera fits the specimen before a browser comes
+    if not sim.wait_frames(1, timeout=60.0):  # the camera fits the specimen before a browser comes
+        error = sim.info()["error"]
+        sim.close()
+        raise RigidintError(error or "the specimen took more than 60 s to build")
     return app
 
 
@@ -83,9 +88,15 @@ def serve(args: argparse.Namespace) -> int:
 
     scene = open_scene(args.scene)  # a bad scene fails here, before a server starts
     server = viser.ViserServer(host=args.host, port=args.port, verbose=False)
-    app = build_app(server, scene=scene)
-    host = "localhost" if args.host in ("127.0.0.1", "0.0.0.0", "::") else args.host
-    print(f"rigidint explorer: http://{host}:{server.get_port()}  (Ctrl-C to stop)", flush=True)
+    try:
+        app = build_app(server, scene=scene)
+    except BaseException:
+        server.stop()
+        raise
+    local = args.host in ("127.0.0.1", "localhost", "0.0.0.0", "::")
+    url = f"http://{'localhost' if local else args.host}:{server.get_port()}"
+    where = f" (listening on {args.host})" if args.host in ("0.0.0.0", "::") else ""
+    print(f"rigidint explorer: {url}{where}  (Ctrl-C to stop)", flush=True)
     try:
         while True:
             time.sleep(3600)
@@ -98,8 +109,6 @@ def serve(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from rigidint.errors import RigidintError
-
     ap = argparse.ArgumentParser(prog="python -m app", description="rigidint browser explorer")
     add_arguments(ap)
     args = ap.parse_args(argv)

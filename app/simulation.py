@@ -177,10 +177,13 @@ class Simulation:
             return True
 
     def wait_frames(self, n: int = 1, timeout: float = 10.0) -> bool:
-        """Wait until at least n frames were drawn."""
+        """Wait until at least n frames were drawn (False: timeout, or no specimen could be
+        built; ``info()["error"]`` says why)."""
         end = time.monotonic() + timeout
         with self._cv:
             while self.frames < n:
+                if self._engine is None and self._done >= self._seq:
+                    return False
                 left = end - time.monotonic()
                 if left <= 0:
                     return False

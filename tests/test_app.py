@@ -241,3 +241,16 @@ def test_fuller_preset_fixes_the_width_and_back(app):
     assert app.sim.wait_idle(20)
     assert app.sim.scene.get("specimen.width") == "auto" and app.panel.d_max.disabled
     assert app.sim.info()["particles"] == 264
+
+
+def test_a_scene_that_cannot_be_built_fails_build_app_at_once(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[specimen]\nheight = 1.0\n")
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        t0 = time.perf_counter()
+        with pytest.raises(RigidintError, match="does not fit"):
+            build_app(server, bad)
+        assert time.perf_counter() - t0 < 10
+    finally:
+        server.stop()
