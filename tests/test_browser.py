@@ -203,8 +203,10 @@ def test_a_second_browser_sees_the_same_state_and_may_leave(browser, app):
     wait_status(a, r"\b0 events")
     assert number_input(a, "Notch depth (in)").input_value() == "2"
     assert app.sim.info()["runs"] == {"packing": 1, "network": 1, "specimen": 2}
-    app.sim.set_speed(0)
+    app.sim.set_speed(100)  # the paper's 107 events in about a second
     a.get_by_role("button", name="Run").click()
+    wait_status(b, "running")
+    assert not app.sim.info()["finished"]
     b.close()  # leaves mid-run
     assert app.sim.wait_idle(30)
     assert app.sim.info()["finished"] and not app.sim.info()["error"]
