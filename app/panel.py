@@ -86,7 +86,8 @@ def status_markdown(info: dict[str, Any], error: str = "") -> str:
 
 
 def curve_data(frame: Frame) -> tuple[np.ndarray, ...]:
-    """P-w sawtooth: (w, P, shown) with w in 10^-3 in; two points per event, shown event marked."""
+    """P-w sawtooth: (w, P, shown) with w in 10^-3 in; two points per event (and a last x with
+    no y, see _pad_x), the shown event marked."""
     h = frame.history
     n = len(h)
     w = np.zeros(2 * n + 1)
@@ -99,7 +100,7 @@ def curve_data(frame: Frame) -> tuple[np.ndarray, ...]:
     k = frame.shown
     idx = [0] if k == 0 else [2 * k - 1, 2 * k]
     mark[idx] = P[idx]
-    return w / W_UNIT, P, mark
+    return _pad_x((w / W_UNIT, P, mark))
 
 
 def energy_data(frame: Frame) -> tuple[np.ndarray, ...]:
@@ -110,7 +111,15 @@ def energy_data(frame: Frame) -> tuple[np.ndarray, ...]:
     rel = np.array([0.0] + [ev.energy_released for ev in h]) / E_UNIT
     mark = np.full_like(Wf, np.nan)
     mark[frame.shown] = Wf[frame.shown]
-    return w, Wf, rel, mark
+    return _pad_x((w, Wf, rel, mark))
+
+
+def _pad_x(data: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
+    """One more x, 4 % beyond the largest, with no y: viser fits x to the data, and the mark
+    of the newest event would sit on the plot's edge."""
+    x = data[0]
+    right = 1.04 * x.max() if x.max() > 0 else 1.0
+    return (np.append(x, right), *(np.append(y, np.nan) for y in data[1:]))
 
 
 def nice_ceiling(x: float) -> float:

@@ -46,14 +46,14 @@ def test_step_adds_exactly_one_event_and_the_plots_get_it(app):
     hist = app.sim.history()
     assert len(hist) == 1
     w, P, mark = app.panel.plot_P.data
-    assert len(w) == 3 and P[1] == pytest.approx(hist[0].P_peak)
+    assert len(w) == 4 and P[1] == pytest.approx(hist[0].P_peak)  # (0, 0), peak, after, pad
     assert P[2] == pytest.approx(hist[0].P_after)
-    assert np.isfinite(mark[1:]).all() and np.isnan(mark[0])  # the shown event is marked
+    assert np.isfinite(mark[1:3]).all() and np.isnan(mark[[0, 3]]).all()  # the shown event
     assert (app.panel.event.max, app.panel.event.value) == (1, 1)
     app.sim.step(2)
     assert app.sim.wait_idle(10)
     assert len(app.sim.history()) == 3
-    assert len(app.panel.plot_E.data[0]) == 4
+    assert len(app.panel.plot_E.data[0]) == 5
 
 
 def test_beta_rebuilds_the_network_not_the_packing(app):
@@ -179,7 +179,7 @@ def test_curve_helpers():
         shown = 0
 
     w, P, mark = curve_data(F())  # type: ignore[arg-type]
-    assert w.tolist() == [0.0] and mark.tolist() == [0.0]
+    assert w.tolist() == [0.0, 1.0] and mark[0] == 0.0 and np.isnan(P[1])
 
 
 def test_solver_does_not_import_the_app():

@@ -178,7 +178,7 @@ def test_step_adds_exactly_one_event_and_the_plots_get_it(browser, app):
     assert re.search(r"\b1 events", text)
     assert app.sim.wait_idle(10)
     assert len(app.sim.history()) == 1
-    assert len(app.panel.plot_P.data[0]) == 3
+    assert len(app.panel.plot_P.data[0]) == 4
     assert number_input(page, "Event").input_value() == "1"
     settle(page, 0.3)
     assert plot.screenshot() != before  # the curve now has its first secant
