@@ -71,10 +71,10 @@ def rss_mib() -> float:
 
 def server_latency(app, trials: int = 5) -> dict[str, list[float]]:
     p = app.panel
-    plans = {
-        "beta": (p.beta, [1.25, 1.3, 1.2] * trials),
+    plans = {  # values not seen before (cells are cached per packing and beta)
+        "beta": (p.beta, [round(1.21 + 0.01 * k, 2) for k in range(3 * trials)]),
         "notch": (p.notch, [2.0, 3.0, 4.0] * trials),
-        "seed": (p.seed, [1, 2, 0] * trials),
+        "seed": (p.seed, list(range(1, 3 * trials + 1))),
     }
     out: dict[str, list[float]] = {}
     for name, (handle, values) in plans.items():
@@ -112,7 +112,7 @@ def browser_part(app, cycles: int) -> dict[str, object]:
             "//input[contains(@class,'mantine-NumberInput-input')]"
         ).first
         lat = []
-        for v in [1.25, 1.3, 1.2] * 3:
+        for v in [round(1.40 + 0.01 * k, 2) for k in range(9)]:  # not seen before
             page.evaluate(WATCH)
             box.fill(str(v))
             box.press("Enter")

@@ -27,6 +27,8 @@ from rigidint.specimen import Specimen
 
 from .layers import Cells, Lines, build_cells, build_lines, cell_classes
 
+CELL_CACHE = 8  # (packing, beta) pairs whose cells are kept
+
 
 @dataclass(frozen=True)
 class Frame:
@@ -79,7 +81,9 @@ class Simulation:
         # -- owned by the worker ------------------------------------------------------------
         self.pipeline = Pipeline()
         self._engine: Engine | None = None
-        self._cells: tuple[object, Cells] | None = None  # (network, its cells)
+        # cells of the last few (packing, beta): a notch change keeps them, going back to a beta
+        # seen before finds them; the packing is held so its id stays its own
+        self._cells: dict[tuple[int, float], tuple[object, Cells]] = {}
         self._generation = 0
         self._step_time = 0.0  # s, solver time of the events of this run
         self._build_time = 0.0  # s, the last rebuild
@@ -307,8 +311,12 @@ class Simulation:
 
     def _draw(self, eng: Engine) -> None:
         spec = eng.spec
-        if self._cells is None or self._cells[0] is not spec.network:  # (a notch keeps them)
-            self._cells = (spec.network, build_cells(spec))
+        key = (id(spec.packing), spec.network.beta)
+        if key not in self._cells:
+            if len(self._cells) >= CELL_CACHE:
+                del self._cells[next(iter(self._cells))]  # the oldest
+            self._cells[key] = (spec.packing, build_cells(spec))
+        cells = self._cells[key][1]
         n = len(eng.history)
         with self._cv:
             shown = n if self._shown is None else min(self._shown, n)
@@ -316,7 +324,7 @@ class Simulation:
         frame = Frame(
             generation=self._generation,
             spec=spec,
-            cells=self._cells[1],
+            cells=cells,
             classes=cell_classes(spec, state.active),
             lines=build_lines(spec, state),
             state=state,

@@ -254,3 +254,15 @@ def test_a_scene_that_cannot_be_built_fails_build_app_at_once(tmp_path):
         assert time.perf_counter() - t0 < 10
     finally:
         server.stop()
+
+
+def test_cells_are_kept_for_a_beta_seen_before(app):
+    app.panel.beta.value = 1.3
+    assert app.sim.wait_idle(10)
+    cells13 = app.sim.last_frame.cells
+    app.panel.beta.value = 1.2
+    assert app.sim.wait_idle(10)
+    app.panel.beta.value = 1.3
+    assert app.sim.wait_idle(10)
+    assert app.sim.last_frame.cells is cells13
+    assert app.sim.info()["runs"]["network"] == 4  # the network is still rebuilt
