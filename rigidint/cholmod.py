@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.sparse import csc_matrix, csr_matrix, diags
 
+from .errors import RigidintError
 from .linalg import RESIDUAL_TOL, robust_solve
 
 try:
@@ -28,7 +29,10 @@ class CholmodSolver:
 
     def __init__(self, B: csr_matrix, u0: np.ndarray):
         if not AVAILABLE:
-            raise RuntimeError("engine cholmod needs scikit-sparse (see the README)")
+            raise RigidintError(
+                "run.engine: cholmod needs scikit-sparse 0.4.16 (apt-get install "
+                "libsuitesparse-dev; pip install scikit-sparse==0.4.16), or use lowrank"
+            )
         self.B = B.tocsr()
         self.Bt = self.B.T.tocsr()
         self.u0 = u0
