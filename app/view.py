@@ -1,12 +1,12 @@
 """The top-down 2D view in viser: one node per layer, only changed layers are sent.
 
 Layers (z from the bottom up): particle cells (one trimesh with vertex colors: carrying,
-supported/loaded, left), the three force bands, the wavy cracks, the specimen frame (supported
-bottom edge, loaded top edge, notch).
+supported/loaded, left), the three force bands, the wavy cracks, the specimen frame (outline,
+support and loaded regions, notch).
 
-The browser rebuilds a line node's whole geometry on every update, and in software WebGL that
-costs in proportion to its segments. Cracks only accumulate while a run goes on, so they are kept
-in chunks: full chunks stay as they are, only the newest (small) chunk is sent each frame.
+The browser rebuilds a line node's whole geometry on every update. Cracks only accumulate while
+a run goes on, so they are kept in chunks: full chunks stay as they are, only the newest (small)
+chunk is sent each frame.
 """
 
 from __future__ import annotations
@@ -52,7 +52,7 @@ class View:
         sc.configure_default_lights(enabled=True, cast_shadow=False)
         self._cells_key: tuple | None = None
         self._frame_key: tuple | None = None
-        self._lines_key: list[bytes | None] = [None] * 4
+        self._lines_key: list[bytes | None] = [None] * 3  # per force band
         self.cells: viser.GlbHandle | None = None
         self.bands = [
             sc.add_line_segments(
@@ -133,8 +133,9 @@ class View:
 
     def _update_cells(self, frame: Frame) -> None:
         classes = frame.classes
-        key = (id(frame.cells), hash(tuple(classes)))
-        if key == self._cells_key:
+        key = (frame.cells, hash(tuple(classes)))  # (the cells object itself: ids get reused)
+        old = self._cells_key
+        if old is not None and old[0] is key[0] and old[1] == key[1]:
             return
         self._cells_key = key
         cells = frame.cells
