@@ -266,3 +266,32 @@ def test_cells_are_kept_for_a_beta_seen_before(app):
     assert app.sim.wait_idle(10)
     assert app.sim.last_frame.cells is cells13
     assert app.sim.info()["runs"]["network"] == 4  # the network is still rebuilt
+
+
+def test_rigidint_serve_prints_the_url_and_serves_the_page():
+    import signal
+    import urllib.request
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "rigidint", "serve", "--port", "0"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        url = None
+        t0 = time.monotonic()
+        while url is None and time.monotonic() - t0 < 60:
+            line = proc.stdout.readline()
+            if not line:
+                break
+            if line.startswith("rigidint explorer: "):
+                url = line.split()[2]
+        assert url and url.startswith("http://localhost:")
+        with urllib.request.urlopen(url.replace("localhost", "127.0.0.1"), timeout=10) as r:
+            assert r.status == 200 and b"<html" in r.read().lower()
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=20) in (0, 130)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
