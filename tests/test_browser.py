@@ -1,4 +1,8 @@
-"""The explorer in a real headless Chromium (Debian's, through playwright; see VISER.md)."""
+"""The explorer in a real headless Chromium (Debian's, through playwright; see VISER.md).
+
+These must run in CI, so a missing playwright or chromium fails them instead of skipping them
+(``pip install -e ".[test]"`` and ``apt-get install chromium``, as .ci/run does).
+"""
 
 from __future__ import annotations
 
@@ -9,14 +13,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+import playwright.sync_api as sync_api
 import pytest
+import viser
 
-pytest.importorskip("viser")
-sync_api = pytest.importorskip("playwright.sync_api")
-
-import viser  # noqa: E402
-
-from app import build_app  # noqa: E402
+from app import build_app
 
 pytestmark = pytest.mark.browser
 
