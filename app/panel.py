@@ -9,6 +9,7 @@ revert of an invalid value) go through their callbacks like a browser's change.
 from __future__ import annotations
 
 import html
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -22,6 +23,7 @@ from . import export
 from .layers import BAND_LABELS, BAND_WIDTH, COLORS
 from .simulation import Frame, Simulation
 
+EVENT_HOLD_S = 0.5  # the worker leaves the event slider alone this long after a browser moved it
 W_UNIT = 1e-3  # plots show w in 10^-3 in
 E_UNIT = 1e-3  # and energies in 10^-3 lbf*in
 
@@ -149,6 +151,7 @@ class Panel:
         gui.main_panel.dock_right()
         self.status = gui.add_markdown("building the specimen ...")
         self._last: dict[str, Any] = {}
+        self._event_touched = 0.0  # time.monotonic() of a browser's last event-slider change
 
         with gui.add_folder("Run"):
             self.run = gui.add_button("Run", icon=viser.Icon.PLAYER_PLAY)
@@ -259,6 +262,7 @@ class Panel:
         @self.event.on_update
         def _(e: viser.GuiEvent) -> None:
             if e.client is not None:
+                self._event_touched = time.monotonic()
                 sim.show(int(self.event.value))
 
         self._bind(self.beta, "interfaces.beta", float)
@@ -348,7 +352,10 @@ class Panel:
         n = len(frame.history)
         if self.event.max != max(n, 1):
             self.event.max = max(n, 1)
-        if self.event.value != frame.shown:
+        # a frame drawn while a browser moves the slider must not move it back (the browser
+        # would send that value as its own)
+        touched = time.monotonic() - self._event_touched < EVENT_HOLD_S
+        if self.event.value != frame.shown and not touched:
             self.event.value = frame.shown
         key = (frame.generation, n, frame.shown)
         if key != self._last.get("plots"):

@@ -119,11 +119,12 @@ class Simulation:
         self._command(_pending=scene, _requested=scene)
 
     def reset(self) -> None:
-        """Back to event 0 of the same specimen."""
-        self._command(_reset=True, _shown=None)
+        """Back to event 0 of the same specimen, paused."""
+        self._command(_reset=True, _shown=None, _running=False)
 
     def run(self) -> None:
-        self._command(_running=True, _shown=None)
+        """Run (on from the newest event, which is shown again)."""
+        self._command(_running=True, _shown=None, _redraw=True)
 
     def pause(self) -> None:
         self._command(_running=False)
