@@ -295,3 +295,23 @@ def test_rigidint_serve_prints_the_url_and_serves_the_page():
     finally:
         if proc.poll() is None:
             proc.kill()
+
+
+def test_run_shows_the_newest_event_again_and_reset_pauses(app):
+    app.sim.step(10)
+    assert app.sim.wait_idle(10)
+    app.sim.show(4)
+    assert app.sim.wait_idle(10) and app.sim.last_frame.shown == 4
+    app.sim.set_speed(0)
+    app.sim.run()
+    assert app.sim.wait_idle(30)
+    n = app.sim.info()["events"]
+    assert app.sim.info()["finished"] and app.sim.last_frame.shown == n
+    app.sim.show(2)
+    assert app.sim.wait_idle(10) and app.sim.last_frame.shown == 2
+    app.sim.run()  # finished: nothing to compute, but the newest event comes back
+    assert app.sim.wait_idle(10) and app.sim.last_frame.shown == n
+    app.sim.reset()
+    assert app.sim.wait_idle(10)
+    info = app.sim.info()
+    assert info["events"] == 0 and not info["running"] and app.sim.last_frame.shown == 0
