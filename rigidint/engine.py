@@ -239,6 +239,23 @@ class Engine:
         return self._peak
 
     # -- the state at any past event ---------------------------------------------------------
+    def _current_state(self) -> State:
+        u, Qn, Qt, P = self._unit
+        w = self.history[-1].w
+        dead = self.cracked | self.gone
+        return State(
+            event=len(self.history),
+            w=w,
+            P=P * w,
+            cracked=self.cracked.copy(),
+            gone=self.gone.copy(),
+            active=self.active.copy(),
+            u=(u * w).reshape(-1, 3),
+            Qn=Qn * w,
+            Qt=Qt * w,
+            ratio=np.where(dead, 0.0, Qn * w / self.spec.strength),
+        )
+
     def masks_at(self, k: int, before: bool = False):
         """(cracked, gone, active) after event k (before its cracks if ``before``)."""
         m = self.spec.m
@@ -251,10 +268,14 @@ class Engine:
         gone = ~(active[self.spec.i] & active[self.spec.j])
         return cracked, gone, active
 
-    def state_at(self, k: int, before: bool = False) -> State:
-        """The specimen at event k (0: intact at the first event's w), re-solved from its masks."""
+    def state_at(self, k: int, before: bool = False, *, resolve: bool = False) -> State:
+        """The specimen at event k (0: intact at the first event's w), re-solved from its masks;
+        the newest state (k = len(history), after its cracks) comes from the engine's own
+        solution, without a solve (``resolve=True`` re-solves it too)."""
         if not 0 <= k <= len(self.history):
             raise IndexError(f"event {k} not computed (0..{len(self.history)})")
+        if k == len(self.history) and k > 0 and not before and not resolve:
+            return self._current_state()
         if k == 0:
             before, kk = True, 1
         else:

@@ -137,6 +137,17 @@ def test_energy_balance(paper_spec):
     assert hist[-1].W_f > 0 and hist[-1].W_f != pytest.approx(hist[-1].energy_released)
 
 
+def test_newest_state_without_a_solve_equals_the_re_solved_one(paper_spec):
+    eng = Engine(paper_spec, StopRules(max_events=12))
+    list(eng.run())
+    now = eng.state_at(12)  # from the engine's own solution
+    old = eng.state_at(12, resolve=True)  # re-solved from the crack state
+    assert np.array_equal(now.cracked, old.cracked) and np.array_equal(now.active, old.active)
+    assert old.P == pytest.approx(now.P, rel=1e-9)
+    assert np.allclose(old.ratio, now.ratio, rtol=1e-8, atol=1e-12)
+    assert np.allclose(old.Qt, now.Qt, rtol=1e-8, atol=1e-9 * np.abs(now.Qt).max())
+
+
 def test_state_at_matches_the_run(paper_spec):
     eng = Engine(paper_spec, StopRules(max_events=15))
     hist = list(eng.run())
