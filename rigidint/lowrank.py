@@ -96,11 +96,7 @@ class LowRankSolver:
         return True
 
     def solve(self, k: np.ndarray, free: np.ndarray, changed: np.ndarray | None) -> np.ndarray:
-        fresh = (
-            changed is None
-            or self._lu is None
-            or self.n_up + len(changed) > self.restart
-        )
+        fresh = changed is None or self._lu is None or self.n_up + len(changed) > self.restart
         if not fresh:
             assert changed is not None
             rows = np.unique(changed)

@@ -1,8 +1,8 @@
 """Particle cells: exact convex polygons of the influence disk cut by the chords."""
 
 import numpy as np
-
 from helpers import lattice_specimen
+
 from rigidint.cells import particle_cells
 from rigidint.pipeline import build
 from rigidint.scene import default_scene
