@@ -125,7 +125,6 @@ def _polar_cells(x, R, ids, normal, offset, ptr, deg) -> list[np.ndarray]:
     good = gap > 1e-12 * Rk[row, 0]
     q, row = q[good], row[good]
     return np.split(q, np.cumsum(np.bincount(row, minlength=n_ids))[:-1])
-    return out
 
 
 def _clip(poly: np.ndarray, n: np.ndarray, a: float) -> np.ndarray:
