@@ -50,7 +50,11 @@ def _scene_args(p: argparse.ArgumentParser) -> None:
 
 
 def parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog="rigidint", description=__doc__.splitlines()[0])
+    ap = _Parser(
+        prog="rigidint",
+        description="The interface-element model of fracture in concrete "
+        "(Zubelewicz & Bazant 1987), event by event.",
+    )
     ap.add_argument("--version", action="version", version=f"rigidint {__version__}")
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
     run = sub.add_parser("run", help="run a scene event by event and write its outputs")

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.sparse import csr_matrix, diags
 
-from .linalg import fast_factorize, relative_residual, robust_solve
+from .linalg import fast_factorize, robust_solve
 
 DENOM_TOL = 1e-10
 
@@ -112,6 +112,3 @@ class LowRankSolver:
         u = self.u0.copy()
         u[self.f] = x
         return u
-
-
-__all__ = ["LowRankSolver", "relative_residual"]
