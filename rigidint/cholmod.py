@@ -45,6 +45,17 @@ class CholmodSolver:
         self._factor = None
         self.free: np.ndarray | None = None
 
+    def _columns(self, rows: np.ndarray, scale: np.ndarray) -> csc_matrix:
+        """(n_free, len(rows)) CSC: scale * B_F[row]^T, built straight from B_F's CSR arrays."""
+        Bf = self.Bf
+        lo, hi = Bf.indptr[rows], Bf.indptr[rows + 1]
+        take = np.concatenate([np.arange(a, b) for a, b in zip(lo, hi, strict=True)])
+        data = Bf.data[take] * np.repeat(scale, hi - lo)
+        indptr = np.concatenate([[0], np.cumsum(hi - lo)])
+        C = csc_matrix((data, Bf.indices[take], indptr), shape=(Bf.shape[1], len(rows)))
+        C.has_sorted_indices = True
+        return C
+
     def _rhs(self, k: np.ndarray) -> np.ndarray:
         return -(self.Bt_top @ (k[self.top_rows] * self.Bu0[self.top_rows]))[self.f]
 
@@ -94,8 +105,10 @@ class CholmodSolver:
                 for sign in (1, -1):
                     sel = rows[np.sign(delta) == sign]
                     if len(sel):
-                        C = self.Bf[sel].T.multiply(np.sqrt(np.abs(k[sel] - self.k[sel])))
-                        self._factor.update_inplace(csc_matrix(C), subtract=sign < 0)
+                        self._factor.update_inplace(
+                            self._columns(sel, np.sqrt(np.abs(k[sel] - self.k[sel]))),
+                            subtract=sign < 0,
+                        )
                         self.updates += len(sel)
                 self.k[rows] = k[rows]
                 x = self._factor(self._rhs(k))

@@ -21,6 +21,8 @@ from .solvers import make_solver
 from .specimen import Specimen
 
 TIE_TOL = 1e-9
+#: specimens with more interfaces than this compute the per-event forces in one compiled pass
+FUSED_ABOVE = 5000
 #: the specimen has separated when its secant stiffness P/w falls below this fraction of the
 #: initial one: what is left is rounding noise, not a load path
 SEPARATED = 1e-7
@@ -28,7 +30,7 @@ SEPARATED = 1e-7
 
 @dataclass(frozen=True)
 class State:
-    """The specimen at one instant; arrays are for the unit-free actual w."""
+    """The specimen at one instant; all arrays at the state's actual w (not per unit w)."""
 
     event: int  # 0 = intact; k = during/after event k
     w: float  # in
@@ -71,6 +73,20 @@ class Engine:
         self._f_dofs = np.flatnonzero(np.diff(Bt_top.indptr))  # DOFs where f can be nonzero
         self._Bt_top = Bt_top[self._f_dofs]
         self.crack_energy = spec.strength**2 / (2 * spec.kn)
+        self._fused: dict | None = None
+        if spec.m > FUSED_ABOVE:
+            from .kernels import interface_forces
+
+            nid = spec.network_id
+            self._fused = {
+                "kernel": interface_forces,
+                "i": spec.i,
+                "j": spec.j,
+                "nx": np.ascontiguousarray(spec.network.n[nid, 0]),
+                "ny": np.ascontiguousarray(spec.network.n[nid, 1]),
+                "ai": spec.network.a_i[nid],
+                "aj": spec.network.a_j[nid],
+            }
         self.history: list[Event] = []
         self.max_residual = 0.0  # largest relative equilibrium residual of any state solved
         self.finished = False
@@ -87,6 +103,8 @@ class Engine:
         self._peak = (0.0, 0.0)  # (P_peak, w) of the highest load so far
         self._pending: np.ndarray | None = None  # rows changed since the last solve
         self._free_cache: np.ndarray | None = None
+        self._dead = np.zeros(m, bool)  # cracked | gone, kept up to date
+        self._inv_strength = 1.0 / spec.strength
         self._krows = row_stiffness(spec, self.cracked, self.gone)
         self._settle(np.flatnonzero(spec.kept))
         self._unit = self._solve()
@@ -130,6 +148,8 @@ class Engine:
         return out
 
     def _forces(self, u: np.ndarray, k: np.ndarray, free: np.ndarray):
+        if self._fused is not None:
+            return self._forces_fused(u, k, free)
         q = k * (self.B @ u)
         r = self.Bt @ q  # nodal forces: reactions on prescribed DOFs, residual on free ones
         P = float(r[self._load_dofs] @ self._load_sign)  # reactions on the loaded DOFs
@@ -139,6 +159,19 @@ class Engine:
         if not np.all(np.isfinite(u)):
             res = np.inf
         return (u, q[0::2], q[1::2], P), res
+
+    def _forces_fused(self, u: np.ndarray, k: np.ndarray, free: np.ndarray):
+        """The same as the sparse products, in one compiled pass (large specimens)."""
+        g = self._fused
+        qn, qt, r, r0 = g["kernel"](
+            u, self.u0, g["i"], g["j"], g["nx"], g["ny"], g["ai"], g["aj"], k[0::2], k[1::2]
+        )
+        P = float(r[self._load_dofs] @ self._load_sign)
+        f_norm = float(np.linalg.norm(r0[free]))
+        res = float(np.linalg.norm(r[free])) / (f_norm if f_norm > 0 else 1.0)
+        if not np.all(np.isfinite(u)):
+            res = np.inf
+        return (u, qn, qt, P), res
 
     def _settle(self, candidates: np.ndarray) -> np.ndarray:
         """Remove particles that came loose; returns their ids."""
@@ -174,6 +207,7 @@ class Engine:
         es = np.concatenate([r.inc_e[r.inc_ptr[p] : r.inc_ptr[p + 1]] for p in ps])
         es = es[~self.gone[es]]
         self.gone[es] = True
+        self._dead[es] = True
         self._krows[2 * es] = 0.0
         self._krows[2 * es + 1] = 0.0
         self._pending = None  # the free set changed: start the linear algebra over
@@ -189,7 +223,8 @@ class Engine:
         u, Qn, _, P = self._unit
         if P <= SEPARATED * self._P0:
             return self._finish("separated")
-        s = np.where(self.cracked | self.gone, -np.inf, Qn / self.spec.strength)
+        s = Qn * self._inv_strength
+        s[self._dead] = -np.inf
         Y = float(s.max()) if len(s) else -np.inf
         if not Y > 0:
             return self._finish("no_tension")
@@ -199,6 +234,7 @@ class Engine:
         crack = np.flatnonzero(s >= Y * (1 - self.tie_tol))
         P_peak = P * w_c
         self.cracked[crack] = True
+        self._dead[crack] = True
         self._krows[2 * crack] = 0.0
         self._W_f += float(self.crack_energy[crack].sum())
         if self._pending is not None:

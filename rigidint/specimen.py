@@ -7,6 +7,7 @@ y = H) have u_y = w, u_x = 0 at the anchor (the leftmost kept bottom particle); 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -135,12 +136,14 @@ class Specimen:
         return u0
 
     # per-interface geometry of existing interfaces (views into the network)
-    @property
+    @cached_property
     def i(self) -> np.ndarray:
+        """(m,) int64: first particle of each existing interface."""
         return self.network.i[self.network_id]
 
-    @property
+    @cached_property
     def j(self) -> np.ndarray:
+        """(m,) int64: second particle of each existing interface."""
         return self.network.j[self.network_id]
 
     @property

@@ -118,3 +118,32 @@ def test_particle_that_loses_its_load_path_leaves(engine):
     assert [e.cracked for e in ref] == [e.cracked for e in hist]
     assert [e.left for e in ref] == [e.left for e in hist]
     assert np.allclose([e.P_after for e in ref], [e.P_after for e in hist], rtol=1e-9)
+
+
+def test_fused_forces_equal_the_sparse_products():
+    """Large specimens compute the per-event forces in one compiled pass: the same numbers."""
+    from rigidint.engine import FUSED_ABOVE
+
+    scene = default_scene().with_values(
+        **{
+            "particles.gradation": "fuller",
+            "particles.d_min": 0.25,
+            "particles.d_max": 1.0,
+            "specimen.width": 22.0,
+            "specimen.height": 22.0,
+            "notch.depth": 5.0,
+        }
+    )
+    spec = build(scene)
+    assert spec.m > FUSED_ABOVE
+    eng = Engine(spec, StopRules(max_events=30))
+    assert eng._fused is not None
+    list(eng.run())
+    u, k, free = eng._unit[0], eng._k(), eng._free()
+    (_, qn, qt, P), res = eng._forces_fused(u, k, free)
+    eng._fused = None
+    (_, qn2, qt2, P2), res2 = eng._forces(u, k, free)
+    assert P == pytest.approx(P2, rel=1e-12)
+    assert np.allclose(qn, qn2, rtol=0, atol=1e-12 * np.abs(qn2).max())
+    assert np.allclose(qt, qt2, rtol=0, atol=1e-12 * np.abs(qt2).max())
+    assert res < 1e-10 and res2 < 1e-10
