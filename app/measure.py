@@ -19,23 +19,12 @@ from pathlib import Path
 
 import viser
 
+from .browser import CHROMIUM
+from .browser import FLAGS as BROWSER_FLAGS
 from .explorer import build_app
 
-CHROMIUM = "/usr/bin/chromium"
-FLAGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--enable-precise-memory-info",
-    "--js-flags=--expose-gc",
-]
+#: memory figures and a forced GC for the memory-flatness measurement
+FLAGS = [*BROWSER_FLAGS, "--enable-precise-memory-info", "--js-flags=--expose-gc"]
 
 # in the page: time from the Enter key to the status text changing, then two animation frames
 WATCH = """() => {

@@ -11,24 +11,13 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
+import viser
 
-viser = pytest.importorskip("viser")
-
-from app import build_app  # noqa: E402
-from app.export import curve_csv, picture_svg  # noqa: E402
-from app.panel import curve_data, nice_ceiling  # noqa: E402
-from app.view import unlit_glb  # noqa: E402
-from rigidint.errors import RigidintError  # noqa: E402
-
-
-@pytest.fixture
-def app():
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    a = build_app(server, autorun=False)
-    assert a.sim.wait_idle(20)
-    yield a
-    a.close()
-    server.stop()
+from app import build_app
+from app.export import curve_csv, picture_svg
+from app.panel import curve_data, nice_ceiling
+from app.view import unlit_glb
+from rigidint.errors import RigidintError
 
 
 def test_builds_the_paper_specimen_paused_at_event_0(app):

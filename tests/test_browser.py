@@ -15,25 +15,11 @@ from pathlib import Path
 import numpy as np
 import playwright.sync_api as sync_api
 import pytest
-import viser
 
-from app import build_app
+from app.browser import CHROMIUM, FLAGS
 
 pytestmark = pytest.mark.browser
 
-CHROMIUM = "/usr/bin/chromium"
-FLAGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-]
 HIDE_NOTICES = ".mantine-Notifications-root{display:none !important}"
 CELL_RGB = np.array([211, 202, 180])  # a carrying particle's cell, as measured on screen
 SCREENSHOT = Path(__file__).resolve().parent.parent / "docs" / "explorer.png"
@@ -45,16 +31,6 @@ def playwright():
         pytest.fail(f"{CHROMIUM} missing: apt-get install chromium (.ci/run does)")
     with sync_api.sync_playwright() as pw:
         yield pw
-
-
-@pytest.fixture
-def app():
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    a = build_app(server, autorun=False)
-    assert a.sim.wait_idle(20)
-    yield a
-    a.close()
-    server.stop()
 
 
 @pytest.fixture
