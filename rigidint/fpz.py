@@ -104,6 +104,12 @@ def process_zone(
     )
 
 
+def crack_direction(spec: Specimen) -> tuple[float, float]:
+    """The direction the mean crack path runs in: up from a bottom-edge notch (a beam in
+    bending), else across the specimen along x (the tension specimens)."""
+    return (0.0, 1.0) if spec.notch.edge == "bottom" else (1.0, 0.0)
+
+
 def cracked_centers(spec: Specimen, cracked: np.ndarray) -> np.ndarray:
     """(n, 2) in: centers of the interfaces flagged in ``cracked`` (an (m,) bool mask)."""
     return spec.network.c[spec.network_id[np.flatnonzero(cracked)]]
@@ -164,7 +170,9 @@ def run_instants(spec: Specimen, eng: Engine, d_max: float) -> list[InstantZone]
             InstantZone(
                 instant=ins,
                 cracked=int(cracked.sum()),
-                zone=process_zone(cracked_centers(spec, cracked), d_max),
+                zone=process_zone(
+                    cracked_centers(spec, cracked), d_max, along=crack_direction(spec)
+                ),
                 to_separate=cracks_to_separate(spec, cracked, gone),
             )
         )
@@ -232,7 +240,11 @@ def seed_study(
             ins = zs[-1].instant
             c = cracked_centers(spec, eng.masks_at(ins.event, ins.before)[0])
         for f in by_frac:
-            by_frac[f].append(process_zone(c, d_max, fraction=f).width_dmax if zs else math.nan)
+            by_frac[f].append(
+                process_zone(c, d_max, fraction=f, along=crack_direction(spec)).width_dmax
+                if zs
+                else math.nan
+            )
         row = [z.zone.width_dmax for z in zs] + [math.nan] * (5 - len(zs))
         widths.append(row)
         peaks.append(eng.peak[0])

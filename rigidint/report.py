@@ -32,6 +32,7 @@ from .fpz import (
     FRACTION,
     InstantZone,
     SeedStudy,
+    crack_direction,
     largest_diameter,
     nan_stats,
     run_instants,
@@ -243,14 +244,15 @@ def fig_instant(res: RunResult, z: InstantZone, cells: list[np.ndarray]):
         )
     zone = z.zone
     if math.isfinite(zone.width):
-        ed = zone.edges(-0.05 * W, 1.05 * W)
+        span = H if crack_direction(spec)[1] else W  # the band runs along the mean crack
+        ed = zone.edges(-0.05 * span, 1.05 * span)
         ax.add_collection(
             LineCollection(ed, colors="#2166ac", linestyles="-.", linewidths=1.0, zorder=4)
         )
     n = spec.notch
     if n.depth > 0:
-        yn = n.level(H)
-        ax.plot([0, n.depth], [yn, yn], color="black", lw=3, solid_capstyle="butt")
+        seg = n.segment(W, H)
+        ax.plot(seg[:, 0], seg[:, 1], color="black", lw=3, solid_capstyle="butt")
     ax.plot([0, W, W, 0, 0], [0, 0, H, H, 0], color="black", lw=0.8)
     ax.set_xlim(-0.02 * W, 1.02 * W)
     ax.set_ylim(-0.02 * H, 1.02 * H)

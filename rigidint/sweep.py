@@ -293,7 +293,9 @@ def _process_zone(scene: Scene, spec: Any, eng: Any) -> tuple[float | None, floa
 
         cracked = eng.masks_at(len(eng.history))[0]
         d_max = fpz.largest_diameter(scene, spec)
-        zone = fpz.process_zone(fpz.cracked_centers(spec, cracked), d_max)
+        zone = fpz.process_zone(
+            fpz.cracked_centers(spec, cracked), d_max, along=fpz.crack_direction(spec)
+        )
         width, width_dmax = float(zone.width), float(zone.width_dmax)
     except Exception:  # no fpz module yet, or another interface: the columns stay empty
         return None, None
