@@ -374,6 +374,8 @@ def summarize(res: RunResult, study: SeedStudy | None = None) -> dict[str, Any]:
         },
         "specimen": {"width": spec.packing.width, "height": spec.packing.height},
         "d_max": res.d_max,
+        # the mean crack path the process zone is measured across
+        "crack_path": "x = a + b y" if crack_direction(spec)[1] else "y = a + b x",
         "stop_reason": eng.stop_reason,
         "peak": {"P": P_max, "w": w_pk},
         "final": {
@@ -479,8 +481,8 @@ def markdown(num: dict[str, Any], files: list[str]) -> str:
         "lowest P_peak before the last); 2-4 before their cracks; 5 = the last event, after its "
         "cracks.",
         "",
-        "**Process-zone width**: the least-squares line y = a + b x through the centers of the "
-        "cracked interfaces is the mean crack path; the width is the shortest band parallel to it "
+        f"**Process-zone width**: the least-squares line {num['crack_path']} through the centers "
+        "of the cracked interfaces is the mean crack path; the width is the shortest band parallel to it "
         f"(measured perpendicular to it) that holds {100 * FRACTION:.0f} % of the cracked "
         "interfaces, in units of d_max. **Cracks to separate**: the fewest intact interfaces whose "
         "cracking would leave no path of intact interfaces from the bottom to the top (a minimum "
