@@ -481,13 +481,14 @@ def markdown(num: dict[str, Any], files: list[str]) -> str:
         "lowest P_peak before the last); 2-4 before their cracks; 5 = the last event, after its "
         "cracks.",
         "",
-        f"**Process-zone width**: the least-squares line {num['crack_path']} through the centers "
-        "of the cracked interfaces is the mean crack path; the width is the shortest band "
-        f"parallel to it (measured perpendicular to it) that holds {100 * FRACTION:.0f} % of the "
-        "cracked interfaces, in units of d_max. **Cracks to separate**: the fewest intact interfaces whose "
-        "cracking would leave no path of intact interfaces from the bottom to the top (a minimum "
-        "cut); 0 = a continuous crack crosses the specimen (the load then goes through the shear "
-        "springs of cracked interfaces, which stay elastic).",
+        f"**Process-zone width**: the least-squares line {num['crack_path']} through the "
+        "centers of the cracked interfaces is the mean crack path; the width is the shortest "
+        "band parallel to it (measured perpendicular to it) that holds "
+        f"{100 * FRACTION:.0f} % of the cracked interfaces, in units of d_max. "
+        "**Cracks to separate**: the fewest intact interfaces whose cracking would leave no "
+        "path of intact interfaces from the bottom to the top (a minimum cut); 0 = a "
+        "continuous crack crosses the specimen (the load then goes through the shear springs "
+        "of cracked interfaces, which stay elastic).",
     ]
     if "seeds" in num:
         s = num["seeds"]
