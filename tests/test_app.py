@@ -20,13 +20,27 @@ from app.view import unlit_glb
 from rigidint.errors import RigidintError
 
 
+def _paper_counts() -> tuple[int, int]:
+    """(kept particles, interfaces) of the default scene, from the solver itself."""
+    from pathlib import Path
+
+    from rigidint.pipeline import build
+    from rigidint.scene import load_scene
+
+    spec = build(load_scene(Path(__file__).resolve().parents[1] / "scenes" / "paper1987.toml"))
+    return spec.n_kept, spec.m
+
+
+KEPT, INTERFACES = _paper_counts()
+
+
 def test_builds_the_paper_specimen_paused_at_event_0(app):
     info = app.sim.info()
-    assert (info["particles"], info["interfaces"], info["events"]) == (264, 630, 0)
+    assert (info["particles"], info["interfaces"], info["events"]) == (KEPT, INTERFACES, 0)
     assert info["runs"] == {"packing": 1, "network": 1, "specimen": 1}
     assert app.view.sent["cells"] == 1
     assert app.server.get_port() > 0
-    assert "630 interfaces" in app.panel.status.content
+    assert f"{INTERFACES} interfaces" in app.panel.status.content
 
 
 def test_step_adds_exactly_one_event_and_the_plots_get_it(app):
@@ -50,7 +64,7 @@ def test_beta_rebuilds_the_network_not_the_packing(app):
     assert app.sim.wait_idle(10)
     info = app.sim.info()
     assert info["runs"] == {"packing": 1, "network": 2, "specimen": 2}
-    assert info["interfaces"] != 630
+    assert info["interfaces"] != INTERFACES
     assert f"{info['interfaces']} interfaces" in app.panel.status.content
     assert app.view.sent["cells"] == 2  # new cells (they depend on beta)
 
@@ -81,10 +95,10 @@ def test_a_scene_that_cannot_be_built_keeps_the_old_one(app):
     assert app.sim.wait_idle(10)
     info = app.sim.info()
     assert "does not fit" in info["error"] and info["reverts"] == 1
-    assert app.sim.scene.get("specimen.height") == 16.0 and info["interfaces"] == 630
+    assert app.sim.scene.get("specimen.height") == 16.0 and info["interfaces"] == INTERFACES
     app.panel.beta.value = 1.3  # the next change builds on the scene on screen
     assert app.sim.wait_idle(10)
-    assert not app.sim.info()["error"] and app.sim.info()["interfaces"] != 630
+    assert not app.sim.info()["error"] and app.sim.info()["interfaces"] != INTERFACES
 
 
 def test_a_change_during_a_run_cancels_it_and_restarts(app):
@@ -222,14 +236,14 @@ def test_fuller_preset_fixes_the_width_and_back(app):
     info, sc = app.sim.info(), app.sim.scene
     assert not info["error"], info["error"]
     assert sc.get("specimen.width") != "auto" and sc.get("particles.gradation") == "fuller"
-    assert not app.panel.d_max.disabled and info["particles"] > 264
+    assert not app.panel.d_max.disabled and info["particles"] > KEPT
     app.panel.d_max.value = 1.2  # a Fuller input now changes the packing
     assert app.sim.wait_idle(20)
     assert app.sim.info()["runs"]["packing"] == 3
     app.panel.gradation.value = "paper1987"
     assert app.sim.wait_idle(20)
     assert app.sim.scene.get("specimen.width") == "auto" and app.panel.d_max.disabled
-    assert app.sim.info()["particles"] == 264
+    assert app.sim.info()["particles"] == KEPT
 
 
 def test_a_scene_that_cannot_be_built_fails_build_app_at_once(tmp_path):

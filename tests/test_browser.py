@@ -18,6 +18,21 @@ import pytest
 
 from app.browser import CHROMIUM, FLAGS
 
+
+def _paper_counts() -> tuple[int, int]:
+    """(kept particles, interfaces) of the default scene, from the solver itself."""
+    from pathlib import Path
+
+    from rigidint.pipeline import build
+    from rigidint.scene import load_scene
+
+    spec = build(load_scene(Path(__file__).resolve().parents[1] / "scenes" / "paper1987.toml"))
+    return spec.n_kept, spec.m
+
+
+KEPT, INTERFACES = _paper_counts()
+
+
 pytestmark = pytest.mark.browser
 
 HIDE_NOTICES = ".mantine-Notifications-root{display:none !important}"
@@ -113,11 +128,28 @@ def settle(page, seconds: float = 0.6) -> None:
     page.wait_for_timeout(seconds * 1000)  # SwiftShader draws the last update
 
 
+def _events_with_a_red_band(n_min: int = 40, n_max: int = 120) -> int:
+    """The first event count from n_min on after which a few interfaces stand at >= 80 %."""
+    from rigidint.pipeline import build, make_engine
+    from rigidint.scene import load_scene
+
+    scene = load_scene(Path(__file__).resolve().parents[1] / "scenes" / "paper1987.toml")
+    eng = make_engine(scene, build(scene))
+    for k in range(1, n_max + 1):
+        eng.step()
+        if k >= n_min and np.sum(eng.state_at(k).ratio >= 0.8) >= 3:
+            return k
+    raise AssertionError("no state with a >= 80 % band in the first events")
+
+
 def test_page_shows_the_particles_and_the_status(browser, app):
-    app.sim.step(40)  # something to look at in the screenshot
+    k = _events_with_a_red_band()
+    app.sim.step(k)  # something to look at in the screenshot
     assert app.sim.wait_idle(10)
     page = open_page(browser, app)
-    assert re.search(r"264 particles.*630 interfaces", wait_status(page, "40 events"), re.S)
+    assert re.search(
+        rf"{KEPT} particles.*{INTERFACES} interfaces", wait_status(page, f"{k} events"), re.S
+    )
     settle(page)
     img = canvas_rgb(page)
     assert cell_fraction(img) > 0.25  # the cells cover a good part of the view
@@ -135,8 +167,8 @@ def test_beta_changes_the_interface_count_and_the_picture(browser, app):
     box = number_input(page, "beta")
     box.fill("1.35")
     box.press("Enter")
-    n = interfaces(wait_status(page, lambda t: interfaces(t) != 630))
-    assert n != 630 and n == app.sim.info()["interfaces"]
+    n = interfaces(wait_status(page, lambda t: interfaces(t) != INTERFACES))
+    assert n != INTERFACES and n == app.sim.info()["interfaces"]
     assert app.sim.info()["runs"]["packing"] == 1  # beta does not repack
     settle(page)
     after = canvas_rgb(page)
