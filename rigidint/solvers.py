@@ -11,11 +11,17 @@ from .lowrank import LowRankSolver
 
 #: name -> what it is; "auto" is the fastest exact one available
 ENGINES = {
-    "auto": "the fastest exact engine available (cholmod if scikit-sparse imports, else lowrank)",
+    "auto": "the fastest exact engine available: cholmod (if scikit-sparse imports) above "
+    "3,000 DOF, else lowrank",
     "reference": "assemble and factorize K for every state (the 1987 way; the oracle)",
     "lowrank": "one cached factorization, each crack a rank-one product-form update; exact",
     "cholmod": "CHOLMOD factor downdated in place per crack (optional: scikit-sparse); exact",
 }
+
+
+#: below this many DOF the product-form updates beat CHOLMOD's (measured: the paper scene,
+#: 786 DOF, runs 4,790 events/s with lowrank and 3,580 with cholmod)
+AUTO_CHOLMOD_DOF = 3000
 
 
 def available_engines() -> list[str]:
@@ -26,7 +32,9 @@ def available_engines() -> list[str]:
 def make_solver(name: str, B: csr_matrix, u0: np.ndarray) -> Solver:
     if name == "reference":
         return ReferenceSolver(B, u0)
-    if name == "cholmod" or (name == "auto" and cholmod.AVAILABLE):
+    if name == "cholmod" or (
+        name == "auto" and cholmod.AVAILABLE and B.shape[1] > AUTO_CHOLMOD_DOF
+    ):
         return cholmod.CholmodSolver(B, u0)
     if name in ("auto", "lowrank"):
         return LowRankSolver(B, u0)

@@ -41,9 +41,10 @@ def test_cholmod_is_offered_where_installed():
     from rigidint import cholmod
 
     assert ("cholmod" in FAST) == cholmod.AVAILABLE
-    assert Engine(lattice_specimen(4, 4), engine="auto").solver.name == (
-        "cholmod" if cholmod.AVAILABLE else "lowrank"
-    )
+    small = Engine(lattice_specimen(4, 4), engine="auto")
+    assert small.solver.name == "lowrank"  # tiny systems: the product form is faster
+    big = Engine(lattice_specimen(40, 40), engine="auto")
+    assert big.solver.name == ("cholmod" if cholmod.AVAILABLE else "lowrank")
 
 
 @pytest.mark.parametrize("engine", FAST)
