@@ -15,3 +15,15 @@ FLAGS = [
     "--use-angle=swiftshader",
     "--enable-unsafe-swiftshader",
 ]
+
+
+def launch(playwright, user_data_dir: str, flags: list[str] | None = None, **options):
+    """Debian's Chromium, headless, in a fresh profile (``launch()`` refuses --user-data-dir)."""
+    return playwright.chromium.launch_persistent_context(
+        user_data_dir,
+        executable_path=CHROMIUM,
+        args=flags or FLAGS,
+        headless=True,
+        viewport={"width": 1400, "height": 900},
+        **options,
+    )

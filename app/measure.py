@@ -19,8 +19,8 @@ from pathlib import Path
 
 import viser
 
-from .browser import CHROMIUM
 from .browser import FLAGS as BROWSER_FLAGS
+from .browser import launch
 from .explorer import build_app
 
 #: memory figures and a forced GC for the memory-flatness measurement
@@ -84,13 +84,7 @@ def browser_part(app, cycles: int) -> dict[str, object]:
 
     res: dict[str, object] = {}
     with sync_playwright() as pw, tempfile.TemporaryDirectory() as tmp:
-        ctx = pw.chromium.launch_persistent_context(
-            tmp,
-            executable_path=CHROMIUM,
-            args=FLAGS,
-            headless=True,
-            viewport={"width": 1400, "height": 900},
-        )
+        ctx = launch(pw, tmp, FLAGS)
         page = ctx.pages[0] if ctx.pages else ctx.new_page()
         page.goto(f"http://127.0.0.1:{app.server.get_port()}")
         page.get_by_role("button", name="Step").wait_for(timeout=30000)

@@ -62,13 +62,8 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default="out", help="output folder (default: out)")
     run.add_argument("--engine", choices=list(ENGINES), help="linear algebra engine")
     run.add_argument("--quiet", action="store_true", help="no progress line")
-    for name, module in _PLUGINS.items():
-        try:
-            mod = importlib.import_module(module)
-        except ImportError:
-            continue
-        mod.add_parser(sub)  # type: ignore[attr-defined]
-        del name
+    for module in _PLUGINS.values():  # each imports its heavy dependencies only when it runs
+        importlib.import_module(module).add_parser(sub)
     return ap
 
 

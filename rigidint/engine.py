@@ -195,16 +195,14 @@ class Engine:
         return np.unique(np.concatenate(all_left)).astype(np.int64)
 
     def _neighbors(self, ps: np.ndarray) -> np.ndarray:
-        r = self.rigidity
         if not len(ps):
             return np.zeros(0, np.int64)
-        es = np.concatenate([r.inc_e[r.inc_ptr[p] : r.inc_ptr[p + 1]] for p in ps])
+        es = self.rigidity.incident(ps)
         return np.unique(np.concatenate([self.spec.i[es], self.spec.j[es]]))
 
     def _remove(self, ps: np.ndarray) -> None:
         self.active[ps] = False
-        r = self.rigidity
-        es = np.concatenate([r.inc_e[r.inc_ptr[p] : r.inc_ptr[p + 1]] for p in ps])
+        es = self.rigidity.incident(ps)
         es = es[~self.gone[es]]
         self.gone[es] = True
         self._dead[es] = True

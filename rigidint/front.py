@@ -66,8 +66,11 @@ def _heap_pop(hx, hy, hi, size):
 
 
 @njit(cache=True)
-def _fits(p, rr, X, Y, R, head, nxt, ncx, ncy, cell, r_max, W, H, g_lo, g_hi, nb, cxs, cys):
-    """Smallest-x valid position around disc p for radius rr: (ok, x, y)."""
+def _fits(p, rr, ctx):
+    """Smallest-x valid position around disc p for radius rr: (ok, x, y). ``ctx`` holds the
+    packing's arrays and constants: (X, Y, R, head, nxt, ncx, ncy, cell, r_max, W, H, g_lo, g_hi,
+    nb, cxs, cys)."""
+    X, Y, R, head, nxt, ncx, ncy, cell, r_max, W, H, g_lo, g_hi, nb, cxs, cys = ctx
     xp, yp, rp = X[p], Y[p], R[p]
     reach = rp + 2 * rr * (1 + g_hi) + r_max * (1 + g_hi)
     k = int(math.ceil(reach / cell))
@@ -180,6 +183,7 @@ def place(radii, W, H, g_lo, g_hi, seed):
     nb = np.empty(n, np.int64)
     cxs = np.empty(2 * n + 8)
     cys = np.empty(2 * n + 8)
+    ctx = (X, Y, R, head, nxt, ncx, ncy, cell, r_max, W, H, g_lo, g_hi, nb, cxs, cys)
     placed = 0
     nxt_draw = 0
     # the first disc in the bottom-left corner
@@ -199,9 +203,7 @@ def place(radii, W, H, g_lo, g_hi, seed):
         p = hi[0]
         b = order[nxt_draw]
         rr = vals[start[b] + top[b] - 1]
-        ok, px, py = _fits(
-            p, rr, X, Y, R, head, nxt, ncx, ncy, cell, r_max, W, H, g_lo, g_hi, nb, cxs, cys
-        )
+        ok, px, py = _fits(p, rr, ctx)
         b_used = b
         if not ok:
             nbelow = 0
@@ -213,26 +215,7 @@ def place(radii, W, H, g_lo, g_hi, seed):
             if nbelow == 0:
                 hsize = _heap_pop(hx, hy, hi, hsize)
                 continue
-            ok, px, py = _fits(
-                p,
-                vals[start[below[0]] + top[below[0]] - 1],
-                X,
-                Y,
-                R,
-                head,
-                nxt,
-                ncx,
-                ncy,
-                cell,
-                r_max,
-                W,
-                H,
-                g_lo,
-                g_hi,
-                nb,
-                cxs,
-                cys,
-            )
+            ok, px, py = _fits(p, vals[start[below[0]] + top[below[0]] - 1], ctx)
             if not ok:
                 hsize = _heap_pop(hx, hy, hi, hsize)
                 continue
@@ -240,26 +223,7 @@ def place(radii, W, H, g_lo, g_hi, seed):
             while hi_b - lo > 1:
                 mid = (lo + hi_b) // 2
                 c = below[mid]
-                ok2, tx, ty = _fits(
-                    p,
-                    vals[start[c] + top[c] - 1],
-                    X,
-                    Y,
-                    R,
-                    head,
-                    nxt,
-                    ncx,
-                    ncy,
-                    cell,
-                    r_max,
-                    W,
-                    H,
-                    g_lo,
-                    g_hi,
-                    nb,
-                    cxs,
-                    cys,
-                )
+                ok2, tx, ty = _fits(p, vals[start[c] + top[c] - 1], ctx)
                 if ok2:
                     lo, px, py = mid, tx, ty
                 else:

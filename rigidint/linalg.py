@@ -120,16 +120,31 @@ def robust_solve(A: csr_matrix, b: np.ndarray, lu=None) -> tuple[np.ndarray, boo
     )
 
 
-def regularized_solve(B, Bt, u0, k, free) -> tuple[np.ndarray, bool]:
-    """The state for w = 1 by the regularized, refined solve (mechanisms and all)."""
+def assembled_solve(B, Bt, u0, k, free, direct: bool = True) -> tuple[np.ndarray, bool]:
+    """The state for w = 1 from a fresh assembly of K_FF: (u, regularized).
+
+    ``direct``: try a plain factorization first (the reference engine); else go straight to the
+    regularized, refined solve (a state that failed its residual check elsewhere).
+    """
     K = (Bt @ diags(k) @ B).tocsr()
     f = np.flatnonzero(free)
-    Kff = K[f][:, f]
     u = u0.copy()
-    if len(f):
-        u[f], reg = robust_solve(Kff, -(K[f] @ u0), None)
-        return u, reg
-    return u, False
+    if not len(f):
+        return u, False
+    Kff = K[f][:, f]
+    lu = None
+    if direct:
+        try:
+            lu = factorize(Kff.tocsc())
+        except RuntimeError:
+            lu = None
+    u[f], reg = robust_solve(Kff, -(K[f] @ u0), lu)
+    return u, reg
+
+
+def regularized_solve(B, Bt, u0, k, free) -> tuple[np.ndarray, bool]:
+    """The state for w = 1 by the regularized, refined solve (mechanisms and all)."""
+    return assembled_solve(B, Bt, u0, k, free, direct=False)
 
 
 class ReferenceSolver:
@@ -144,17 +159,6 @@ class ReferenceSolver:
         self.regularized_solves = 0
 
     def solve(self, k: np.ndarray, free: np.ndarray, changed: np.ndarray | None) -> np.ndarray:
-        K = (self.Bt @ diags(k) @ self.B).tocsr()
-        f = np.flatnonzero(free)
-        Kff = K[f][:, f]
-        b = -(K[f] @ self.u0)
-        u = self.u0.copy()
-        if len(f):
-            try:
-                lu = factorize(Kff.tocsc())
-            except RuntimeError:
-                lu = None
-            x, reg = robust_solve(Kff, b, lu)
-            self.regularized_solves += reg
-            u[f] = x
+        u, reg = assembled_solve(self.B, self.Bt, self.u0, k, free)
+        self.regularized_solves += reg
         return u

@@ -86,12 +86,18 @@ class Rigidity:
                 break
             out.extend(bad.tolist())
             active[bad] = False
-            es = np.concatenate([self.inc_e[self.inc_ptr[p] : self.inc_ptr[p + 1]] for p in bad])
+            es = self.incident(bad)
             es = es[~gone[es]]
             gone[es] = True
             nb = np.concatenate([self.spec.i[es], self.spec.j[es]])
             todo = np.unique(nb[active[nb]])
         return np.array(sorted(out), dtype=np.int64)
+
+    def incident(self, ps: np.ndarray) -> np.ndarray:
+        """Interface ids incident to the particles ``ps`` (each once per particle)."""
+        if not len(ps):
+            return np.zeros(0, np.int64)
+        return np.concatenate([self.inc_e[self.inc_ptr[p] : self.inc_ptr[p + 1]] for p in ps])
 
     def _rows(self, ps: np.ndarray, cracked, gone, extra_bc) -> np.ndarray:
         """Number of intact constraint rows of each particle in ``ps``."""

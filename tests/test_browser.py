@@ -16,7 +16,7 @@ import numpy as np
 import playwright.sync_api as sync_api
 import pytest
 
-from app.browser import CHROMIUM, FLAGS
+from app.browser import CHROMIUM, launch
 
 
 def _paper_counts() -> tuple[int, int]:
@@ -53,14 +53,7 @@ def browser(playwright, app):
     """A fresh browser per test, closed before the app's server stops (else stop() waits 6 s
     for the browser's idle connections)."""
     with tempfile.TemporaryDirectory() as tmp:
-        ctx = playwright.chromium.launch_persistent_context(
-            tmp,
-            executable_path=CHROMIUM,
-            args=FLAGS,
-            headless=True,
-            viewport={"width": 1400, "height": 900},
-            accept_downloads=True,
-        )
+        ctx = launch(playwright, tmp, accept_downloads=True)
         yield ctx
         ctx.close()
 
