@@ -29,7 +29,8 @@ from .gradation import Gradation
 
 _N_BINS = 12
 FILL_SLACK = 0.0
-#: packings of more discs than this use the compiled front (front.py, numba): 10^5 discs in about 1.3 s
+#: packings of more discs than this use the compiled front (front.py, numba): 10^5 discs
+#: in about 1.3 s
 COMPILED_ABOVE = 2000
 
 
