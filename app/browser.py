@@ -1,5 +1,5 @@
 """How to launch Debian's headless Chromium here (see ../shared/VISER.md): for the browser tests
-and ``python -m app.measure``."""
+and ``python -m rigidint_app.measure``."""
 
 CHROMIUM = "/usr/bin/chromium"
 #: no GPU: WebGL through SwiftShader; no network traffic of its own

@@ -14,13 +14,14 @@ from pathlib import Path
 import viser
 
 from rigidint.errors import RigidintError
-from rigidint.scene import Scene, default_scene, load_scene
+from rigidint.scene import Scene, load_scene
 
 from .panel import Panel
 from .simulation import Frame, Simulation
 from .view import View
 
-DEFAULT_SCENE = Path(__file__).resolve().parent.parent / "scenes" / "paper1987.toml"
+#: the packaged scene the explorer opens when none is named
+DEFAULT_SCENE = "paper1987"
 
 
 @dataclass
@@ -41,11 +42,7 @@ class App:
 
 
 def open_scene(scene_path: str | Path | None) -> Scene:
-    if scene_path is not None:
-        return load_scene(scene_path)
-    if DEFAULT_SCENE.exists():
-        return load_scene(DEFAULT_SCENE)
-    return default_scene()
+    return load_scene(DEFAULT_SCENE if scene_path is None else scene_path)
 
 
 def build_app(
@@ -76,12 +73,6 @@ def build_app(
     return app
 
 
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scene", nargs="?", help="scene file (TOML); default: the paper's specimen")
-    p.add_argument("--host", default="127.0.0.1", help="address to bind (default: 127.0.0.1)")
-    p.add_argument("--port", type=int, default=8080, help="port (default: 8080; busy: the next)")
-
-
 def serve(args: argparse.Namespace) -> int:
     """Run the explorer until Ctrl-C."""
     import time
@@ -109,7 +100,11 @@ def serve(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m app", description="rigidint browser explorer")
+    from rigidint.cli.serve import add_arguments
+
+    ap = argparse.ArgumentParser(
+        prog="python -m rigidint_app", description="rigidint browser explorer"
+    )
     add_arguments(ap)
     args = ap.parse_args(argv)
     try:

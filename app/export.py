@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rigidint.io import write_events
+from rigidint.io.outputs import write_events
 
 from .layers import BAND_WIDTH, COLORS, frame_segments
 from .simulation import Frame

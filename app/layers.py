@@ -1,7 +1,7 @@
 """What the explorer draws, as plain arrays: one batch per layer, built from ``rigidint.cells``.
 
 Nothing here knows about viser: the view (``app.view``) sends these arrays, the SVG export
-(``app.export``) writes them. Coordinates are the specimen's (in); the view lies in z = 0.
+(``rigidint_app.export``) writes them. Coordinates are the specimen's (in); the view lies in z = 0.
 """
 
 from __future__ import annotations
@@ -10,15 +10,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rigidint.cells import (
+from rigidint.model.cells import (
     center_segments,
     crack_lines,
     force_levels,
     particle_cells,
     polyline_segments,
 )
-from rigidint.engine import State
-from rigidint.specimen import LOAD, NEG_LOAD, Specimen
+from rigidint.model.specimen import LOAD, NEG_LOAD, Specimen
+from rigidint.solve.engine import State
 
 #: sRGB colors (0-255) of the layers; the legend in the panel uses the same ones
 COLORS = {

@@ -1,4 +1,4 @@
-"""Measure the explorer's targets: ``python -m app.measure [--cycles N] [--no-browser]``.
+"""Measure the explorer's targets: ``python -m rigidint_app.measure [--cycles N] [--no-browser]``.
 
 1. regenerate latency: a slider change (beta, notch depth, seed) until its frame is sent
    (server), and until the new status is in the page and two animation frames later (browser);
@@ -140,7 +140,7 @@ def browser_part(app, cycles: int) -> dict[str, object]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m app.measure", description=__doc__)
+    ap = argparse.ArgumentParser(prog="python -m rigidint_app.measure", description=__doc__)
     ap.add_argument("--cycles", type=int, default=100, help="long-session cycles (default 100)")
     ap.add_argument("--no-browser", action="store_true", help="server-side numbers only")
     args = ap.parse_args(argv)

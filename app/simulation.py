@@ -18,12 +18,12 @@ from typing import Any
 
 import numpy as np
 
-from rigidint.engine import Engine, State
 from rigidint.errors import RigidintError
-from rigidint.events import Event
-from rigidint.pipeline import Pipeline, make_engine
+from rigidint.model.pipeline import Pipeline, make_engine
+from rigidint.model.specimen import Specimen
 from rigidint.scene import Scene
-from rigidint.specimen import Specimen
+from rigidint.solve.engine import Engine, State
+from rigidint.solve.events import Event
 
 from .layers import Cells, Lines, build_cells, build_lines, cell_classes
 

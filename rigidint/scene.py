@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import RigidintError
-from .solvers import ENGINES
+from .solve.names import ENGINES
 
 _NUM = (int, float)
 
@@ -111,9 +111,39 @@ def default_scene() -> Scene:
     return Scene(values=_validate({}, Path.cwd()))
 
 
+def gallery_dir() -> Path:
+    """The folder of the packaged scenes (``rigidint.gallery``; the repo's scenes/ folder)."""
+    try:
+        from importlib.resources import files
+
+        return Path(str(files("rigidint.gallery")))
+    except ModuleNotFoundError:  # a source tree that is not installed
+        return Path(__file__).resolve().parent.parent / "scenes"
+
+
+def gallery() -> dict[str, Path]:
+    """Packaged scene name -> its file, sorted by name."""
+    return {f.stem: f for f in sorted(gallery_dir().glob("*.toml"))}
+
+
+def scene_file(name_or_path: str | Path) -> Path:
+    """A scene's file: an existing path as given, else a packaged scene by name ("paper1987")."""
+    p = Path(name_or_path)
+    if p.exists() or p.suffix or len(p.parts) > 1:
+        return p
+    found = gallery().get(str(name_or_path))
+    if found is None:
+        raise RigidintError(
+            f"scene: {name_or_path!r} is neither a file nor a packaged scene "
+            f"({', '.join(gallery())}; `rigidint scenes` lists them)"
+        )
+    return found
+
+
 def load_scene(path: str | Path, overrides: list[str] | None = None) -> Scene:
-    """Read and validate a scene file; ``overrides`` are 'table.key=value' strings (TOML values)."""
-    p = Path(path)
+    """Read and validate a scene (a file, or a packaged scene's name); ``overrides`` are
+    'table.key=value' strings (TOML values)."""
+    p = scene_file(path)
     try:
         text = p.read_text(encoding="utf-8")
     except OSError as e:

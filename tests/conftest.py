@@ -9,8 +9,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 def app():
     """The explorer on a real viser server (port 0), paused at event 0 of the paper's specimen."""
     import viser
-
-    from app import build_app
+    from rigidint_app import build_app
 
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     a = build_app(server, autorun=False)

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from rigidint.network import build_network
-from rigidint.packing import Packing
-from rigidint.specimen import Material, Notch, Specimen, build_specimen
+from rigidint.model.network import build_network
+from rigidint.model.packing import Packing
+from rigidint.model.specimen import Material, Notch, Specimen, build_specimen
 
 
 def triangular_lattice(nx: int, ny: int, spacing: float = 1.0, radius: float = 0.45):

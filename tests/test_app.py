@@ -12,11 +12,11 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 import viser
+from rigidint_app import build_app
+from rigidint_app.export import curve_csv, picture_svg
+from rigidint_app.panel import curve_data, nice_ceiling
+from rigidint_app.view import unlit_glb
 
-from app import build_app
-from app.export import curve_csv, picture_svg
-from app.panel import curve_data, nice_ceiling
-from app.view import unlit_glb
 from rigidint.errors import RigidintError
 
 
@@ -24,7 +24,7 @@ def _paper_counts() -> tuple[int, int]:
     """(kept particles, interfaces) of the default scene, from the solver itself."""
     from pathlib import Path
 
-    from rigidint.pipeline import build
+    from rigidint.model.pipeline import build
     from rigidint.scene import load_scene
 
     spec = build(load_scene(Path(__file__).resolve().parents[1] / "scenes" / "paper1987.toml"))
@@ -187,20 +187,20 @@ def test_curve_helpers():
 
 def test_solver_does_not_import_the_app():
     code = (
-        "import sys, rigidint.cli, rigidint.serve; "
-        "rigidint.cli.parser().parse_args(['serve', '--port', '0']); "
-        "print('app' in sys.modules, 'viser' in sys.modules)"
+        "import sys, rigidint.cli.main, rigidint.cli.serve; "
+        "rigidint.cli.main.parser().parse_args(['serve', '--port', '0']); "
+        "print('rigidint_app' in sys.modules, 'viser' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "False"]
     out = subprocess.run(
-        [sys.executable, "-m", "app", "--help"], capture_output=True, text=True, check=True
+        [sys.executable, "-m", "rigidint_app", "--help"], capture_output=True, text=True, check=True
     )
     assert "--host" in out.stdout and "--port" in out.stdout
 
 
 def test_cracks_are_sent_in_chunks_and_rebuilt_when_going_back(app):
-    from app.view import CRACK_CHUNK
+    from rigidint_app.view import CRACK_CHUNK
 
     app.sim.step(60)
     assert app.sim.wait_idle(10)
@@ -215,7 +215,7 @@ def test_cracks_are_sent_in_chunks_and_rebuilt_when_going_back(app):
 
 
 def test_cell_classes_mark_particles_that_left(app):
-    from app.layers import cell_classes, cell_vertex_colors
+    from rigidint_app.layers import cell_classes, cell_vertex_colors
 
     f = app.sim.last_frame
     active = f.spec.kept.copy()

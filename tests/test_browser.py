@@ -15,15 +15,14 @@ from pathlib import Path
 import numpy as np
 import playwright.sync_api as sync_api
 import pytest
-
-from app.browser import CHROMIUM, launch
+from rigidint_app.browser import CHROMIUM, launch
 
 
 def _paper_counts() -> tuple[int, int]:
     """(kept particles, interfaces) of the default scene, from the solver itself."""
     from pathlib import Path
 
-    from rigidint.pipeline import build
+    from rigidint.model.pipeline import build
     from rigidint.scene import load_scene
 
     spec = build(load_scene(Path(__file__).resolve().parents[1] / "scenes" / "paper1987.toml"))
@@ -123,7 +122,7 @@ def settle(page, seconds: float = 0.6) -> None:
 
 def _events_with_a_red_band(n_min: int = 40, n_max: int = 120) -> int:
     """The first event count from n_min on after which a few interfaces stand at >= 80 %."""
-    from rigidint.pipeline import build, make_engine
+    from rigidint.model.pipeline import build, make_engine
     from rigidint.scene import load_scene
 
     scene = load_scene(Path(__file__).resolve().parents[1] / "scenes" / "paper1987.toml")

@@ -3,8 +3,8 @@
 import numpy as np
 from helpers import lattice_specimen
 
-from rigidint.cells import particle_cells
-from rigidint.pipeline import build
+from rigidint.model.cells import particle_cells
+from rigidint.model.pipeline import build
 from rigidint.scene import default_scene
 
 

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from independent_model import run_model
 
-from rigidint.gradation import Gradation
-from rigidint.packing import pack
+from rigidint.model.gradation import Gradation
+from rigidint.model.packing import pack
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = str(ROOT / "scenes" / "paper1987.toml")

@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 from helpers import lattice_specimen
 
-from rigidint.engine import Engine
-from rigidint.events import StopRules
-from rigidint.pipeline import build
+from rigidint.model.pipeline import build
 from rigidint.scene import default_scene
-from rigidint.solvers import available_engines
+from rigidint.solve.engine import Engine
+from rigidint.solve.events import StopRules
+from rigidint.solve.solvers import available_engines
 
 FAST = available_engines()[1:]  # lowrank always; cholmod where scikit-sparse is installed
 
@@ -38,7 +38,7 @@ def test_fast_equals_reference_paper(seed, beta, notch, engine):
 
 
 def test_cholmod_is_offered_where_installed():
-    from rigidint import cholmod
+    from rigidint.solve import cholmod
 
     assert ("cholmod" in FAST) == cholmod.AVAILABLE
     small = Engine(lattice_specimen(4, 4), engine="auto")
@@ -123,7 +123,7 @@ def test_particle_that_loses_its_load_path_leaves(engine):
 
 def test_fused_forces_equal_the_sparse_products():
     """Large specimens compute the per-event forces in one compiled pass: the same numbers."""
-    from rigidint.engine import FUSED_ABOVE
+    from rigidint.solve.engine import FUSED_ABOVE
 
     scene = default_scene().with_values(
         **{

@@ -16,13 +16,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rigidint.assembly import kinematic_matrix, row_stiffness
-from rigidint.engine import Engine
-from rigidint.network import build_network
-from rigidint.packing import Packing
-from rigidint.pipeline import build, make_engine, make_packing
+from rigidint.model.network import build_network
+from rigidint.model.packing import Packing
+from rigidint.model.pipeline import build, make_engine, make_packing
+from rigidint.model.specimen import TENSION, Material, Notch, build_specimen
 from rigidint.scene import load_scene
-from rigidint.specimen import TENSION, Material, Notch, build_specimen
+from rigidint.solve.assembly import kinematic_matrix, row_stiffness
+from rigidint.solve.engine import Engine
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 ALL = sorted(p.name for p in SCENES.glob("*.toml"))

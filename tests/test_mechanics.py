@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 from helpers import lattice_specimen, unpruned_specimen
 
-from rigidint.assembly import kinematic_matrix, row_stiffness, stiffness
-from rigidint.engine import Engine
-from rigidint.events import StopRules
-from rigidint.packing import Packing
-from rigidint.pipeline import build
+from rigidint.model.packing import Packing
+from rigidint.model.pipeline import build
 from rigidint.scene import default_scene
+from rigidint.solve.assembly import kinematic_matrix, row_stiffness, stiffness
+from rigidint.solve.engine import Engine
+from rigidint.solve.events import StopRules
 
 
 @pytest.fixture(scope="module")

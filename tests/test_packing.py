@@ -7,10 +7,10 @@ from hypothesis import strategies as st
 from scipy.spatial import cKDTree
 
 from rigidint.errors import RigidintError
-from rigidint.gradation import Gradation
-from rigidint.network import build_network
-from rigidint.packing import pack
-from rigidint.specimen import Material, Notch, build_specimen
+from rigidint.model.gradation import Gradation
+from rigidint.model.network import build_network
+from rigidint.model.packing import pack
+from rigidint.model.specimen import Material, Notch, build_specimen
 
 
 def check_packing(p, gap_lo):
@@ -95,7 +95,7 @@ def test_network_geometry_matches_model():
 @pytest.mark.parametrize("seed", [0, 1])
 def test_compiled_front_large_packing(seed):
     """Above COMPILED_ABOVE discs the compiled front packs: same properties, reproducible."""
-    from rigidint.packing import COMPILED_ABOVE
+    from rigidint.model.packing import COMPILED_ABOVE
 
     g = Gradation("fuller", 0.25, 1.0, 0.5, None)
     p = pack(g, 24.0, 24.0, seed)

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from helpers import lattice_specimen
 
-from rigidint.cli import main
-from rigidint.events import Event
-from rigidint.fpz import cracks_to_separate, nan_stats, process_zone
-from rigidint.instants import pick_instants
-from rigidint.report import FIGURES, parse_seeds
+from rigidint.cli.main import main
+from rigidint.solve.events import Event
+from rigidint.studies.fpz import cracks_to_separate, nan_stats, process_zone
+from rigidint.studies.instants import pick_instants
+from rigidint.studies.report import FIGURES, parse_seeds
 
 pytest.importorskip("matplotlib")
 

@@ -2,8 +2,8 @@
 
 import pytest
 
-from rigidint.solvers import available_engines
-from rigidint.stress import cases, check
+from rigidint.solve.solvers import available_engines
+from rigidint.studies.stress import cases, check
 
 
 @pytest.mark.parametrize("engine", available_engines()[1:])

@@ -6,11 +6,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rigidint.engine import Engine
 from rigidint.errors import RigidintError
-from rigidint.events import StopRules
-from rigidint.pipeline import build, make_engine
+from rigidint.model.pipeline import build, make_engine
 from rigidint.scene import default_scene, load_scene
+from rigidint.solve.engine import Engine
+from rigidint.solve.events import StopRules
 
 ROOT = Path(__file__).resolve().parents[1]
 TENSION_TOML = """

@@ -10,10 +10,12 @@ from pathlib import Path
 
 import pytest
 
-from rigidint import cli, fpz
+from rigidint import Simulation
+from rigidint.cli.main import main as cli_main
 from rigidint.errors import RigidintError
 from rigidint.scene import load_scene
-from rigidint.sweep import (
+from rigidint.studies import fpz
+from rigidint.studies.sweep import (
     RESULT_COLUMNS,
     SCATTER_PNG,
     SIZE_EFFECT_PNG,
@@ -60,7 +62,7 @@ def test_sweep_on_a_local_cluster_reproduces_single_runs(cluster, tmp_path, caps
 
     out = tmp_path / "sw"
     argv = ["sweep", str(SCENE), "--seeds", "0:4", "--set", "run.max_events=20"]
-    rc = cli.main([*argv, "--scheduler", lc.scheduler_address, "--out", str(out)])
+    rc = cli_main([*argv, "--scheduler", lc.scheduler_address, "--out", str(out)])
     assert rc == 0
     rows = rows_of(out)
     assert list(rows[0]) == ["run.max_events", "seed", *RESULT_COLUMNS]
@@ -72,8 +74,9 @@ def test_sweep_on_a_local_cluster_reproduces_single_runs(cluster, tmp_path, caps
 
     # the realization on a worker is the one `rigidint run` computes here
     scene = load_scene(SCENE, ["run.max_events=20", "particles.seed=2"])
-    spec, eng, _, _ = cli.run_scene(scene)
-    s = cli.summary(scene, spec, eng, {})
+    sim = Simulation(scene)
+    sim.run()
+    s = sim.summary()
     r = rows[2]
     assert int(r["generated"]) == s["counts"]["generated"]
     assert int(r["kept"]) == s["counts"]["kept"]
@@ -148,7 +151,7 @@ def test_a_failing_realization_is_recorded_and_the_others_go_on(tmp_path, capsys
         "--out",
         str(out),
     ]
-    assert cli.main(argv) == 1  # on its own LocalCluster
+    assert cli_main(argv) == 1  # on its own LocalCluster
     rows = {(r["specimen.width"], r["interfaces.beta"]): r for r in rows_of(out)}
     assert set(rows) == {("auto", "1.2"), ("auto", "0.9"), ("5.0", "1.2"), ("5.0", "0.9")}
     assert rows["auto", "1.2"]["status"] == "ok" and rows["auto", "1.2"]["error"] == ""
@@ -240,17 +243,17 @@ def test_seed_lists_and_value_lists():
 
 def test_bad_options_give_one_line(capsys, tmp_path):
     argv = ["sweep", str(SCENE), "--seeds", "0:2", "--out", str(tmp_path / "sw")]
-    assert cli.main([*argv, "--set", "interfaces.bta=1.1"]) == 2
+    assert cli_main([*argv, "--set", "interfaces.bta=1.1"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("rigidint: error: --set: unknown key interfaces.bta") and "\n" not in err
-    assert cli.main([*argv, "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"]) == 2
+    assert cli_main([*argv, "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"]) == 2
     assert "--workers" in capsys.readouterr().err
     assert not (tmp_path / "sw").exists()
 
 
 def test_the_solver_and_the_cli_import_without_dask_or_matplotlib():
     code = (
-        "import sys, rigidint.cli, rigidint.sweep; rigidint.cli.parser(); "
+        "import sys, rigidint.cli.main, rigidint.studies.sweep; rigidint.cli.main.parser(); "
         "bad = [m for m in sys.modules if m.split('.')[0] in "
         "('dask', 'distributed', 'matplotlib')]; assert not bad, bad"
     )
@@ -258,7 +261,7 @@ def test_the_solver_and_the_cli_import_without_dask_or_matplotlib():
 
 
 def test_workers_with_another_rigidint_are_refused(cluster, monkeypatch):
-    from rigidint import sweep
+    from rigidint.studies import sweep
 
     _, client = cluster
     sweep.check_workers(client)  # the same version: fine

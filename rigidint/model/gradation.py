@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import RigidintError
+from ..errors import RigidintError
 
 #: The paper's specimen: (count, d_lo, d_hi) per class, diameters in inches (Zubelewicz & Bazant
 #: 1987: 84 discs of diameter up to 0.8 in, 148 up to 1.2 in, 32 up to 1.6 in).

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .errors import RigidintError
+from ..errors import RigidintError
 from .packing import Packing
 
 

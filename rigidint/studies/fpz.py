@@ -24,11 +24,11 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import maximum_flow
 
-from .engine import Engine
+from ..model.pipeline import gradation
+from ..model.specimen import Specimen
+from ..scene import Scene
+from ..solve.engine import Engine
 from .instants import Instant, pick_instants
-from .pipeline import build, gradation, make_engine
-from .scene import Scene
-from .specimen import Specimen
 
 FRACTION = 0.9
 MIN_CRACKS = 10  # fewer cracked interfaces: no meaningful mean path, no width (NaN)
@@ -226,14 +226,15 @@ def seed_study(
 
     ``fractions``: band fractions at which the instant-5 width is also measured.
     """
+    from ..api import Simulation
+
     widths, peaks, finals, seps, nev, ws, Ps = [], [], [], [], [], [], []
     by_frac: dict[float, list[float]] = {float(f): [] for f in fractions}
     for s in seeds:
         sc = scene.with_values(**{"particles.seed": int(s)})
-        spec = build(sc)
-        eng = make_engine(sc, spec)
-        for _ in eng.run():
-            pass
+        sim = Simulation(sc)
+        sim.run()
+        spec, eng = sim.specimen, sim.engine
         d_max = largest_diameter(sc, spec)
         zs = run_instants(spec, eng, d_max)
         if zs:

@@ -8,21 +8,20 @@ equilibrium residual ||K u - f|| / ||f|| < 1e-8 at sampled events, energy balanc
 
 from __future__ import annotations
 
-import argparse
 import time
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from .assembly import row_stiffness, stiffness
-from .engine import Engine
-from .events import StopRules
-from .network import build_network
-from .packing import Packing
-from .pipeline import build
-from .scene import default_scene
-from .specimen import Material, Notch, Specimen, build_specimen
+from ..model.network import build_network
+from ..model.packing import Packing
+from ..model.pipeline import build
+from ..model.specimen import Material, Notch, Specimen, build_specimen
+from ..scene import default_scene
+from ..solve.assembly import row_stiffness, stiffness
+from ..solve.engine import Engine
+from ..solve.events import StopRules
 
 
 @dataclass(frozen=True)
@@ -191,28 +190,3 @@ def check(case: Case, engine: str = "auto") -> dict[str, Any]:
         "ok": ok,
         "time_s": time.perf_counter() - t0,
     }
-
-
-def add_parser(sub) -> None:
-    p = sub.add_parser("stress", help="numerical-stability stress cases (slow)")
-    p.add_argument("--quick", action="store_true", help="the fast subset CI runs")
-
-
-def main(args: argparse.Namespace) -> int:
-    bad = 0
-    print(
-        "| case | particles | events | stop | max rel err (per event) | max err / peak load | "
-        "max residual | left | regularized | ok |"
-    )
-    print("|---|---|---|---|---|---|---|---|---|---|")
-    for c in cases(args.quick):
-        r = check(c)
-        bad += not r["ok"]
-        print(
-            f"| {r['case']} | {r['particles']} | {r['events']} | {r['stop']} | "
-            f"{r['max_rel_err']:.1e} | {r['max_err_over_peak']:.1e} | "
-            f"{r['max_residual']:.1e} | {r['left']} | "
-            f"{r['regularized_solves']} | {'yes' if r['ok'] else 'NO'} |",
-            flush=True,
-        )
-    return 1 if bad else 0

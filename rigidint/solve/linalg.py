@@ -20,7 +20,7 @@ import numpy as np
 from scipy.sparse import csc_matrix, csr_matrix, diags
 from scipy.sparse.linalg import splu
 
-from .errors import RigidintError
+from ..errors import RigidintError
 
 RESIDUAL_TOL = 1e-10
 REGULARIZATION = 1e-12

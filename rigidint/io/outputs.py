@@ -1,8 +1,7 @@
-"""Reading particle files and writing a run's outputs (CSV and JSON)."""
+"""Writing a run's outputs (CSV and JSON), atomically."""
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import shutil
@@ -12,73 +11,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 
-from .errors import RigidintError
-from .events import Event
-from .packing import Packing
-from .specimen import Specimen
-
-
-def read_particles(path: str | Path, width: float | None, height: float) -> Packing:
-    """A CSV with header x,y,r (extra columns ignored); particle ids are row order."""
-    try:
-        with open(path, newline="", encoding="utf-8") as fh:
-            reader = csv.reader(fh)
-            header = [h.strip() for h in next(reader, [])]
-            rows = [row for row in reader if row and any(c.strip() for c in row)]
-    except (OSError, UnicodeDecodeError) as e:
-        raise RigidintError(f"particles.file: cannot read {path}: {e}") from None
-    except csv.Error as e:
-        raise RigidintError(f"particles.file: {path} is not a CSV file: {e}") from None
-    missing = [c for c in ("x", "y", "r") if c not in header]
-    if missing:
-        raise RigidintError(
-            f"particles.file: {path} needs a header with x,y,r; missing {', '.join(missing)}"
-        )
-    cols = [header.index(c) for c in ("x", "y", "r")]
-    data = np.empty((len(rows), 3))
-    for k, row in enumerate(rows):
-        try:
-            data[k] = [float(row[c]) for c in cols]
-        except (ValueError, IndexError):
-            raise RigidintError(
-                f"particles.file: {path} line {k + 2}: x, y, r must be numbers, got {row}"
-            ) from None
-    if len(data) < 2:
-        raise RigidintError(f"particles.file: {path} holds fewer than 2 particles")
-    if not np.all(np.isfinite(data)):
-        k = int(np.flatnonzero(~np.all(np.isfinite(data), axis=1))[0])
-        raise RigidintError(f"particles.file: {path} line {k + 2}: x, y, r must be finite")
-    x, r = data[:, :2], data[:, 2]
-    if np.any(r <= 0):
-        k = int(np.argmax(r <= 0))
-        raise RigidintError(f"particles.file: {path} line {k + 2}: radius must be > 0, got {r[k]}")
-    W = float(np.max(x[:, 0] + r)) if width is None else float(width)
-    out = (x[:, 0] < 0) | (x[:, 0] > W) | (x[:, 1] < 0) | (x[:, 1] > height)
-    if out.any():
-        k = int(np.argmax(out))
-        raise RigidintError(
-            f"particles.file: {path} line {k + 2}: center ({x[k, 0]}, {x[k, 1]}) lies outside "
-            f"the specimen [0, {W:.4g}] x [0, {height:.4g}]"
-        )
-    pairs = cKDTree(x).query_pairs(2 * r.max(), output_type="ndarray")
-    if len(pairs):
-        d = np.linalg.norm(x[pairs[:, 1]] - x[pairs[:, 0]], axis=1)
-        bad = d <= r[pairs[:, 0]] + r[pairs[:, 1]]
-        if bad.any():
-            a, b = sorted(pairs[np.argmax(bad)])
-            raise RigidintError(
-                f"particles.file: {path}: particles {a} and {b} overlap or touch; "
-                "every gap must be positive"
-            )
-    return Packing(
-        x=x.copy(),
-        r=r.copy(),
-        width=W,
-        height=float(height),
-        class_edges=np.array([2 * r.min(), 2 * r.max()]),
-    )
+from ..errors import RigidintError
+from ..model.specimen import Specimen
+from ..solve.events import Event
 
 
 def _fmt(v: float) -> str:

@@ -8,16 +8,9 @@ from scipy.sparse import csr_matrix
 from . import cholmod
 from .linalg import ReferenceSolver, Solver
 from .lowrank import LowRankSolver
+from .names import ENGINES
 
-#: name -> what it is; "auto" is the fastest exact one available
-ENGINES = {
-    "auto": "the fastest exact engine available: cholmod (if scikit-sparse imports) above "
-    "3,000 DOF, else lowrank",
-    "reference": "assemble and factorize K for every state (the 1987 way; the oracle)",
-    "lowrank": "one cached factorization, each crack a rank-one product-form update; exact",
-    "cholmod": "CHOLMOD factor downdated in place per crack (optional: scikit-sparse); exact",
-}
-
+__all__ = ["ENGINES", "available_engines", "make_solver"]
 
 #: below this many DOF the product-form updates beat CHOLMOD's (measured: the paper scene,
 #: 786 DOF, runs 4,790 events/s with lowrank and 3,580 with cholmod)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.sparse import csr_matrix, diags
 
-from .specimen import Specimen
+from ..model.specimen import Specimen
 
 
 def kinematic_matrix(spec: Specimen) -> csr_matrix:

@@ -24,7 +24,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from .events import Event
+from ..solve.events import Event
 
 PLATEAU = 0.9  # instant 2: P_peak >= PLATEAU * P_max
 DECLINE = 0.6  # instant 3: P_peak <= DECLINE * P_max

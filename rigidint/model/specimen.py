@@ -13,7 +13,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from .errors import RigidintError
+from ..errors import RigidintError
 from .network import Network
 from .packing import Packing
 

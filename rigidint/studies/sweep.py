@@ -16,7 +16,6 @@ Dask and matplotlib are imported inside functions: the solver imports without th
 
 from __future__ import annotations
 
-import argparse
 import csv
 import itertools
 import json
@@ -33,9 +32,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from . import __version__
-from .errors import RigidintError
-from .scene import SCHEMA, Scene, load_scene, parse_value
+from .. import __version__
+from ..errors import RigidintError
+from ..scene import SCHEMA, Scene, parse_value
 
 RESULTS = "results.csv"
 MANIFEST = "sweep.json"
@@ -249,18 +248,17 @@ def cell(v: Any) -> str:
 
 def realize(scene: Scene, params: Params, seed: int) -> dict[str, Any]:
     """Run one realization (on a worker); its table row. Errors are caught and recorded."""
-    from .cli import run_scene, summary
+    from ..api import Simulation
 
     t0 = time.perf_counter()
     row: dict[str, Any] = {**params, "seed": seed}
     try:
         sc = scene.with_values(**params, **{"particles.seed": seed})
-        spec, eng, timings, interrupted = run_scene(sc)
-        if interrupted:
-            raise KeyboardInterrupt
-        s = summary(sc, spec, eng, timings)
+        sim = Simulation(sc)
+        sim.run()
+        s = sim.summary()
         c = s["counts"]
-        fpz = _process_zone(sc, spec, eng)
+        fpz = _process_zone(sim)
         row.update(
             generated=c["generated"],
             kept=c["kept"],
@@ -279,26 +277,24 @@ def realize(scene: Scene, params: Params, seed: int) -> dict[str, Any]:
             status="ok",
             error="",
         )
-    except Exception as e:  # recorded; the other realizations go on
+    except Exception as e:  # recorded in the row (status "error"); the other realizations go on
         row.update(status="error", error=_message(e))
     row["time_s"] = time.perf_counter() - t0
     return row
 
 
-def _process_zone(scene: Scene, spec: Any, eng: Any) -> tuple[float | None, float | None]:
+def _process_zone(sim: Any) -> tuple[float | None, float | None]:
     """(width in in, width / d_max) of the final state's process zone, as ``rigidint report``
-    measures it at instant 5 (``rigidint.fpz``); empty where that is missing or undefined."""
-    try:
-        from . import fpz
+    measures it at instant 5 (``rigidint.studies.fpz``); empty where too few cracks make a band."""
+    from . import fpz
 
-        cracked = eng.masks_at(len(eng.history))[0]
-        d_max = fpz.largest_diameter(scene, spec)
-        zone = fpz.process_zone(
-            fpz.cracked_centers(spec, cracked), d_max, along=fpz.crack_direction(spec)
-        )
-        width, width_dmax = float(zone.width), float(zone.width_dmax)
-    except Exception:  # no fpz module yet, or another interface: the columns stay empty
-        return None, None
+    spec, eng = sim.specimen, sim.engine
+    cracked = eng.masks_at(len(eng.history))[0]
+    d_max = fpz.largest_diameter(sim.scene, spec)
+    zone = fpz.process_zone(
+        fpz.cracked_centers(spec, cracked), d_max, along=fpz.crack_direction(spec)
+    )
+    width, width_dmax = float(zone.width), float(zone.width_dmax)
     if not math.isfinite(width):  # too few cracks for a band
         return None, None
     return width, width_dmax
@@ -739,126 +735,6 @@ def _span(x: Any) -> float:
     return s if s > 0 else 1.0
 
 
-# ---------------------------------------------------------------------------------------------
-# command line
-
-
-def add_parser(sub: Any) -> None:
-    from .cli import _scene_args
-
-    p = sub.add_parser(
-        "sweep",
-        help="many realizations on Dask (seeds x parameter values) -> one table and plots",
-        description="Run every combination of the --set values with every seed as a Dask task; "
-        "rows go to DIR/results.csv as they finish (rerun the same command to resume).",
-    )
-    _scene_args(p)
-    opt = p._option_string_actions["--set"]
-    opt.metavar = "table.key=v1,v2,..."
-    opt.help = (
-        "sweep a scene value over a comma list; a.x+b.y=[x1,y1],[x2,y2] changes keys together "
-        "(repeatable: the product is run)"
-    )
-    p.add_argument(
-        "--seeds", required=True, help="seeds: start:stop (stop excluded, e.g. 0:100) or a,b,c"
-    )
-    p.add_argument("--out", required=True, metavar="DIR", help="folder for results.csv and plots")
-    p.add_argument(
-        "--scheduler", metavar="tcp://host:port", help="an existing Dask scheduler (default: local)"
-    )
-    p.add_argument(
-        "--workers", type=int, metavar="N", help="local worker processes (default: one per core)"
-    )
-    p.add_argument(
-        "--retry-errors", action="store_true", help="run again the rows with status error"
-    )
-    p.add_argument("--quiet", action="store_true", help="no line per finished task")
-
-
-def make_plan(args: argparse.Namespace) -> Plan:
-    base = []
-    if args.particles:
-        base.append(f"particles.file={Path(args.particles).resolve().as_posix()!r}")
-    plan = Plan(load_scene(args.scene, base), parse_sets(args.overrides), parse_seeds(args.seeds))
-    if plan.scene["particles"]["file"] and len(plan.seeds) > 1:
-        raise RigidintError(
-            f"--seeds: the particles come from a file ({plan.scene['particles']['file']}), so "
-            f"the {len(plan.seeds)} seeds would repeat one realization; give one seed"
-        )
-    return plan
-
-
-def main(args: argparse.Namespace) -> int:
-    plan = make_plan(args)
-    if args.workers is not None and args.workers < 1:
-        raise RigidintError(f"--workers: must be >= 1, got {args.workers}")
-    if args.workers is not None and args.scheduler:
-        raise RigidintError("--workers: applies to the local cluster; not with --scheduler")
-    out = Path(args.out)
-    t0 = time.perf_counter()
-    client, cluster = _connect(args)
-    try:
-        where = (
-            f"scheduler {args.scheduler}"
-            if args.scheduler
-            else f"LocalCluster, {len(cluster.workers)} workers x 1 thread"
-        )
-        start = time.perf_counter() - t0
-        print(
-            f"sweep: {len(plan.tasks())} tasks on {where} (started in {start:.1f} s) -> {out}",
-            file=sys.stderr,
-            flush=True,
-        )
-        shown = [ax.keys[0] for ax in plan.axes if len(ax.steps) > 1]
-        line = _LinePrinter(time.perf_counter(), shown, quiet=args.quiet)
-        outcome = run_sweep(plan, out, client, retry_errors=args.retry_errors, on_row=line)
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-    wall = time.perf_counter() - t0
-    keys = plan.keys()
-    rows = [r for r in read_results(out / RESULTS) if row_key(r, plan) in keys]
-    plots = plot_summary(out) if rows else []
-    print(
-        f"{outcome.computed} computed, {outcome.skipped} already in {out}, "
-        f"{outcome.errors} failed, of {outcome.total}; {wall:.1f} s wall (cluster included)"
-        + (" (interrupted: run the same command to resume)" if outcome.interrupted else "")
-    )
-    for values, n, stats in statistics(rows):
-        label = " ".join(f"{k}={v}" for k, v in values.items()) or "all"
-        parts = [
-            f"{QUANTITIES[q][0]} {m:.5g} ± {sd:.3g} {QUANTITIES[q][1]}"
-            + (f" (n = {k})" if k != n else "")
-            for q, (m, sd, k) in stats.items()
-            if k
-        ]
-        print(f"  {label}: n = {n}, " + ", ".join(parts))
-    for f in plots:
-        print(f"  plot: {f}")
-    if outcome.interrupted:
-        return 130
-    return 1 if outcome.errors else 0
-
-
-def _connect(args: argparse.Namespace) -> tuple[Any, Any]:
-    from distributed import Client
-
-    if not args.scheduler:
-        cluster = local_cluster(args.workers)
-        return Client(cluster), cluster
-    try:
-        client = Client(args.scheduler, timeout="10s")
-    except (OSError, TimeoutError) as e:
-        raise RigidintError(f"--scheduler: cannot reach {args.scheduler}: {e}") from None
-    try:
-        check_workers(client)
-    except BaseException:
-        client.close()
-        raise
-    return client, None
-
-
 def check_workers(client: Any) -> None:
     """The workers that are there run this rigidint version (they import it to run a task)."""
     if not client.scheduler_info()["workers"]:
@@ -881,29 +757,3 @@ def check_workers(client: Any) -> None:
 
 def _rigidint_version() -> str:
     return __version__
-
-
-class _LinePrinter:
-    """One line per finished task on stderr: values, seed, peak, W_f, time, progress."""
-
-    def __init__(self, t0: float, names: list[str], quiet: bool = False):
-        self.t0, self.names, self.quiet = t0, names, quiet
-
-    def __call__(self, row: dict[str, Any], done: int, todo: int) -> None:
-        if self.quiet:
-            return
-        label = " ".join(f"{k}={cell(row[k])}" for k in self.names)
-        what = (
-            f"peak {row['P_peak']:.5g} lbf at w = {row['w_peak']:.4g} in, W_f {row['W_f']:.4g}"
-            if row["status"] == "ok"
-            else f"{row['status']}: {row['error']}"
-        )
-        elapsed = time.perf_counter() - self.t0
-        eta = elapsed / done * (todo - done)
-        time_s = f", {row['time_s']:.2f} s" if "time_s" in row else ""
-        print(
-            f"[{done:>{len(str(todo))}}/{todo}] {label + ' ' if label else ''}seed={row['seed']}: "
-            f"{what}{time_s} (elapsed {elapsed:.0f} s, left ~{eta:.0f} s)",
-            file=sys.stderr,
-            flush=True,
-        )

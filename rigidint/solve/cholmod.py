@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.sparse import csc_matrix, csr_matrix, diags
 
-from .errors import RigidintError
+from ..errors import RigidintError
 from .linalg import RESIDUAL_TOL, robust_solve
 
 try:

@@ -16,7 +16,6 @@ matplotlib (the ``report`` extra) is imported inside the functions: the solver s
 
 from __future__ import annotations
 
-import argparse
 import math
 import time
 from dataclasses import dataclass
@@ -25,9 +24,12 @@ from typing import Any
 
 import numpy as np
 
-from .cells import crack_lines, force_levels, particle_cells, polyline_segments
-from .engine import Engine
-from .errors import RigidintError
+from ..errors import RigidintError
+from ..io.outputs import OutputDir, write_json
+from ..model.cells import crack_lines, force_levels, particle_cells, polyline_segments
+from ..model.specimen import Specimen
+from ..scene import Scene
+from ..solve.engine import Engine
 from .fpz import (
     FRACTION,
     InstantZone,
@@ -36,13 +38,8 @@ from .fpz import (
     largest_diameter,
     nan_stats,
     run_instants,
-    seed_study,
 )
 from .instants import DECLINE, PLATEAU, TAIL
-from .io import OutputDir, write_json
-from .pipeline import build, make_engine
-from .scene import Scene
-from .specimen import Specimen
 
 FIG_DPI = 150
 FONT_SIZE = 10
@@ -66,11 +63,12 @@ class RunResult:
 
 
 def run(scene: Scene) -> RunResult:
+    from ..api import Simulation
+
     t0 = time.perf_counter()
-    spec = build(scene)
-    eng = make_engine(scene, spec)
-    for _ in eng.run():
-        pass
+    sim = Simulation(scene)
+    sim.run()
+    spec, eng = sim.specimen, sim.engine
     if not eng.history:
         raise RigidintError(
             "report: the run has no crack events (no interface in tension); nothing to draw"
@@ -521,61 +519,3 @@ def markdown(num: dict[str, Any], files: list[str]) -> str:
     figs = [f for f in files if f.endswith(".png")]
     lines += ["", "## Figures", ""] + [f"![{f[:-4]}]({f})" for f in figs] + [""]
     return "\n".join(lines)
-
-
-# -- command line ------------------------------------------------------------------------------
-
-
-def add_parser(sub) -> None:
-    from .cli import _scene_args
-
-    p = sub.add_parser("report", help="figures like the paper's Figs. 3-8 and a short report")
-    _scene_args(p)
-    p.add_argument("--out", required=True, help="output folder")
-    p.add_argument(
-        "--seeds",
-        metavar="A:B",
-        help="also measure the process-zone width over seeds A..B-1 (or a comma list)",
-    )
-    p.add_argument("--dpi", type=int, default=FIG_DPI, help=f"PNG resolution (default {FIG_DPI})")
-
-
-def main(args: argparse.Namespace) -> int:
-    from .cli import load
-
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
-        raise RigidintError(
-            "report: needs matplotlib; install the extra: pip install 'rigidint[report]'"
-        ) from None
-    if not 20 <= args.dpi <= 600:
-        raise RigidintError(f"--dpi: must be in 20..600, got {args.dpi}")
-    scene = load(args)
-    seeds = parse_seeds(args.seeds) if args.seeds else None
-    t0 = time.perf_counter()
-    out = OutputDir(args.out)
-    try:
-        res = run(scene)
-        study = seed_study(scene, seeds, SEED_FRACTIONS) if seeds else None
-        num = write_report(res, out, study, args.dpi)
-    except BaseException:
-        out.discard()
-        raise
-    out.commit()
-    pk = num["peak"]
-    print(
-        f"{num['counts']['events']} events, peak {pk['P']:.6g} lbf at w = {pk['w']:.6g} in; "
-        "FPZ width / d_max at instants 1-5: "
-        + ", ".join(_f(i["fpz_width_dmax"], ".2f") for i in num["instants"])
-    )
-    if study is not None:
-        s = num["seeds"]
-        print(
-            f"over {len(study.seeds)} seeds: FPZ width / d_max mean "
-            + ", ".join(_f(v, ".2f") for v in s["width_dmax_mean"])
-            + "; s.d. "
-            + ", ".join(_f(v, ".2f") for v in s["width_dmax_std"])
-        )
-    print(f"report written to {args.out} in {time.perf_counter() - t0:.1f} s")
-    return 0

@@ -12,13 +12,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import RigidintError
+from ..model.specimen import Specimen
 from .assembly import kinematic_matrix, row_stiffness
-from .errors import RigidintError
 from .events import Event, StopRules
 from .linalg import RESIDUAL_TOL, ReferenceSolver, Solver, regularized_solve
 from .rigidity import Rigidity, split_clusters
 from .solvers import make_solver
-from .specimen import Specimen
 
 TIE_TOL = 1e-9
 #: specimens with more interfaces than this compute the per-event forces in one compiled pass

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import RigidintError
+from ..errors import RigidintError
 from .gradation import Gradation
 
 _N_BINS = 12

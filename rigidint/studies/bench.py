@@ -9,7 +9,6 @@ the big sizes), so the ratios hold on a noisy machine.
 
 from __future__ import annotations
 
-import argparse
 import json
 import statistics
 import time
@@ -18,27 +17,18 @@ from typing import Any
 
 import numpy as np
 
-from .engine import Engine
-from .events import StopRules
-from .linalg import fast_factorize
-from .pipeline import build
-from .scene import default_scene, load_scene
-from .solvers import available_engines
+from ..model.pipeline import build
+from ..scene import default_scene, load_scene
+from ..solve.engine import Engine
+from ..solve.events import StopRules
+from ..solve.linalg import fast_factorize
+from ..solve.solvers import available_engines
 
-ROOT = Path(__file__).resolve().parents[1]
 #: particles per in^2 of the generated specimens (Fuller d 0.25-1 in, q 0.5, filled: ~0.81)
 DENSITY = 4.88
 # (label, target particles, exact events, reference events)
 SIZES = [("3k", 3000, 1000, 60), ("10k", 10000, 400, 25), ("30k", 30000, 150, 8)]
 BIG = [("100k", 100000, 60, 3)]
-
-
-def add_parser(sub) -> None:
-    p = sub.add_parser("bench", help="benchmark engines: run time against error")
-    p.add_argument("--out", default="bench", help="output folder (default: bench)")
-    p.add_argument("--big", action="store_true", help="also 100k particles")
-    p.add_argument("--sizes", default="paper,3k,10k,30k", help="comma list of sizes")
-    p.add_argument("--repeat", type=int, default=3, help="timing repeats (median)")
 
 
 def generated_scene(n: int):
@@ -60,7 +50,7 @@ def generated_scene(n: int):
 def solve_time(eng: Engine, repeat: int = 5) -> float:
     """Seconds for one solve with the factor of the current state (median), with the fastest
     factorization the engine uses (CHOLMOD simplicial where present, else cholespy)."""
-    from .assembly import row_stiffness, stiffness
+    from ..solve.assembly import row_stiffness, stiffness
 
     K = stiffness(eng.B, row_stiffness(eng.spec, eng.cracked, eng.gone))
     f = np.flatnonzero(eng._free())
@@ -226,25 +216,24 @@ def plot(results, path: Path) -> None:
     plt.close(fig)
 
 
-def main(args: argparse.Namespace) -> int:
-    wanted = args.sizes.split(",")
-    sizes = SIZES + (BIG if args.big else [])
-    if args.big and "100k" not in wanted:
+def run_benchmark(wanted: list[str], out: Path, repeat: int = 3, big: bool = False) -> list:
+    """Benchmark the sizes in ``wanted`` and write bench.json, bench.md, bench.png to ``out``."""
+    sizes = SIZES + (BIG if big else [])
+    if big and "100k" not in wanted:
         wanted.append("100k")
-    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     results = []
     if "paper" in wanted:
-        scene = load_scene(ROOT / "scenes" / "paper1987.toml")
-        results.append(bench_size("paper", scene, 10_000, 10_000, args.repeat))
+        scene = load_scene("paper1987")
+        results.append(bench_size("paper", scene, 10_000, 10_000, repeat))
         print(table(results[-1:]), flush=True)
     for label, n, n_exact, n_ref in sizes:
         if label in wanted:
-            results.append(bench_size(label, generated_scene(n), n_exact, n_ref, args.repeat))
+            results.append(bench_size(label, generated_scene(n), n_exact, n_ref, repeat))
             print(table(results[-1:]).splitlines()[-4:], sep="\n", flush=True)
     (out / "bench.json").write_text(json.dumps(results, indent=2))
     (out / "bench.md").write_text(table(results) + "\n")
     plot(results, out / "bench.png")
     print(table(results))
     print(f"-> {out}/bench.json, bench.md, bench.png")
-    return 0
+    return results

@@ -1,0 +1,29 @@
+"""Arguments several subcommands share: the scene, --particles and --set."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..scene import Scene, load_scene
+
+
+def scene_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scene", help="a packaged scene's name (`rigidint scenes`) or a TOML file")
+    p.add_argument("--particles", metavar="FILE.csv", help="particles from a CSV (x,y,r)")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="table.key=value",
+        help="override a scene value (repeatable)",
+    )
+
+
+def load(args: argparse.Namespace) -> Scene:
+    """The scene named by ``args.scene``, with --particles and every --set applied."""
+    overrides = list(args.overrides)
+    if getattr(args, "particles", None):
+        overrides.append(f"particles.file={Path(args.particles).resolve().as_posix()!r}")
+    return load_scene(args.scene, overrides)

@@ -1,0 +1,1 @@
+"""Input and output: the particle reader and the run's output writers."""

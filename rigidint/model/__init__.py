@@ -1,0 +1,1 @@
+"""The model: gradation, packing, interface network, specimen, and the staged pipeline."""

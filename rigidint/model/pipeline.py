@@ -1,0 +1,232 @@
+"""One staged pipeline, each stage a pure function of the one before.
+
+    Scene -> Packing (PackingParams) -> Network (NetworkParams) -> Specimen (SpecimenParams)
+          -> Engine (RunParams)
+
+Each stage reads only its own typed, frozen parameters, built from the scene by ``from_scene``;
+``Pipeline`` compares them to decide what to re-run, so the cache keys derive from the same values
+the stage uses: beta re-runs Network and after, the notch only Specimen. ``STAGE_OF`` says which
+stage every scene key feeds (tests check that every key of ``scene.SCHEMA`` is there and that
+changing it changes that stage's parameters).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+from ..io.particles import read_particles
+from ..scene import Scene
+from ..solve.engine import Engine
+from ..solve.events import StopRules
+from .gradation import Gradation
+from .network import Network, build_network
+from .packing import Packing, pack
+from .specimen import TENSION, Material, Notch, Specimen, Support, build_specimen
+
+#: which stage each scene table (or "table.key") feeds; a key not listed takes its table's stage
+STAGE_OF = {
+    "specimen.width": "packing",
+    "specimen.height": "packing",
+    "specimen.thickness": "specimen",
+    "particles": "packing",
+    "interfaces": "network",
+    "notch": "specimen",
+    "material": "specimen",
+    "supports": "specimen",
+    "run": "run",
+    "output": "output",
+}
+
+
+def stage_of(dotted: str) -> str | None:
+    """The stage that the scene key ``table.key`` feeds (None if unknown)."""
+    return STAGE_OF.get(dotted) or STAGE_OF.get(dotted.split(".", 1)[0])
+
+
+def gradation(scene: Scene) -> Gradation:
+    """The scene's size distribution."""
+    p = scene["particles"]
+    fraction = p["aggregate_fraction"]
+    return Gradation(
+        p["gradation"], p["d_min"], p["d_max"], p["q"], None if fraction == "auto" else fraction
+    )
+
+
+@dataclass(frozen=True)
+class PackingParams:
+    """What the packing depends on: specimen size, gradation, seed, gaps (or a particle file)."""
+
+    width: float | None  # in; None: as wide as the packing needs
+    height: float  # in
+    file: str = ""  # particles from this CSV (then gradation, seed and gap are not used)
+    gradation: Gradation | None = None
+    seed: int = 0
+    gap: tuple[float, float] = (0.02, 0.1)
+
+    @classmethod
+    def from_scene(cls, scene: Scene) -> PackingParams:
+        s, p = scene["specimen"], scene["particles"]
+        width = None if s["width"] == "auto" else s["width"]
+        if p["file"]:
+            return cls(width, s["height"], file=p["file"])
+        return cls(width, s["height"], "", gradation(scene), p["seed"], tuple(p["gap"]))
+
+    def build(self) -> Packing:
+        if self.file:
+            return read_particles(self.file, self.width, self.height)
+        assert self.gradation is not None
+        return pack(self.gradation, self.width, self.height, self.seed, self.gap)
+
+
+@dataclass(frozen=True)
+class NetworkParams:
+    beta: float  # influence radius over particle radius
+
+    @classmethod
+    def from_scene(cls, scene: Scene) -> NetworkParams:
+        return cls(scene["interfaces"]["beta"])
+
+    def build(self, packing: Packing) -> Network:
+        return build_network(packing, self.beta)
+
+
+@dataclass(frozen=True)
+class SpecimenParams:
+    material: Material
+    notch: Notch
+    thickness: float  # in
+    supports: tuple[Support, ...] = TENSION
+
+    @classmethod
+    def from_scene(cls, scene: Scene) -> SpecimenParams:
+        n, m = scene["notch"], scene["material"]
+        notch = Notch(
+            n["depth"],
+            None if n["y"] == "auto" else n["y"],
+            n["edge"],
+            None if n["x"] == "auto" else n["x"],
+        )
+        sups = tuple(
+            Support(
+                e["region"] if isinstance(e["region"], str) else tuple(e["region"]),
+                e["ux"],
+                e["uy"],
+                e["rotation"],
+                e["anchor"],
+            )
+            for e in scene["supports"]
+        )
+        return cls(
+            Material(m["E"], m["G"], m["ft"]),
+            notch,
+            scene["specimen"]["thickness"],
+            sups or TENSION,
+        )
+
+    def build(self, packing: Packing, network: Network) -> Specimen:
+        return build_specimen(
+            packing, network, self.material, self.notch, self.thickness, self.supports
+        )
+
+
+@dataclass(frozen=True)
+class RunParams:
+    stop: StopRules
+    engine: str = "auto"
+    batch_tol: float = 0.0
+
+    @classmethod
+    def from_scene(cls, scene: Scene) -> RunParams:
+        r = scene["run"]
+        stop = StopRules(
+            max_events=r["max_events"] or None,
+            w_max=r["w_max"] or None,
+            w_max_over_peak=r["w_max_over_peak"] or None,
+            stop_load_ratio=r["stop_load_ratio"] or None,
+        )
+        return cls(stop, r["engine"], r["batch_tol"])
+
+
+def stage_params(scene: Scene) -> dict[str, object]:
+    """Every stage's parameters from the scene (the output flags as a tuple)."""
+    return {
+        "packing": PackingParams.from_scene(scene),
+        "network": NetworkParams.from_scene(scene),
+        "specimen": SpecimenParams.from_scene(scene),
+        "run": RunParams.from_scene(scene),
+        "output": tuple(scene["output"].items()),
+    }
+
+
+def make_packing(scene: Scene) -> Packing:
+    return PackingParams.from_scene(scene).build()
+
+
+def make_specimen(scene: Scene, packing: Packing, network: Network) -> Specimen:
+    return SpecimenParams.from_scene(scene).build(packing, network)
+
+
+def stop_rules(scene: Scene) -> StopRules:
+    return RunParams.from_scene(scene).stop
+
+
+def make_engine(scene: Scene, spec: Specimen, engine: str | None = None) -> Engine:
+    r = RunParams.from_scene(scene)
+    return Engine(spec, r.stop, engine or r.engine, batch_tol=r.batch_tol)
+
+
+STAGES = ("packing", "network", "specimen")
+
+
+@dataclass
+class Pipeline:
+    """Cached stages; ``specimen(scene)`` re-runs only the stages whose parameters changed."""
+
+    _params: dict[str, object] = field(default_factory=dict)
+    _packing: Packing | None = None
+    _network: Network | None = None
+    _specimen: Specimen | None = None
+    #: how often each stage ran (for tests and the status)
+    runs: dict[str, int] = field(default_factory=lambda: dict.fromkeys(STAGES, 0))
+    #: seconds each stage took the last time it ran ("packing_s", "network_s", "specimen_s")
+    timings: dict[str, float] = field(default_factory=dict)
+
+    def specimen(self, scene: Scene) -> Specimen:
+        pp = PackingParams.from_scene(scene)
+        if self._packing is None or self._params.get("packing") != pp:
+            self._packing = self._timed("packing", pp.build)
+            self._network = self._specimen = None
+            self._params["packing"] = pp
+        np_ = NetworkParams.from_scene(scene)
+        if self._network is None or self._params.get("network") != np_:
+            packing = self._packing
+            self._network = self._timed("network", lambda: np_.build(packing))
+            self._specimen = None
+            self._params["network"] = np_
+        sp = SpecimenParams.from_scene(scene)
+        if self._specimen is None or self._params.get("specimen") != sp:
+            packing, network = self._packing, self._network
+            self._specimen = self._timed("specimen", lambda: sp.build(packing, network))
+            self._params["specimen"] = sp
+        return self._specimen
+
+    def _timed(self, stage: str, fn):
+        t0 = time.perf_counter()
+        out = fn()
+        self.timings[f"{stage}_s"] = time.perf_counter() - t0
+        self.runs[stage] += 1
+        return out
+
+    @property
+    def packing(self) -> Packing | None:
+        return self._packing
+
+    @property
+    def network(self) -> Network | None:
+        return self._network
+
+
+def build(scene: Scene) -> Specimen:
+    """Scene -> Specimen, all stages."""
+    return Pipeline().specimen(scene)

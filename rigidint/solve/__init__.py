@@ -1,0 +1,1 @@
+"""Solving: the event engine, its events, rigidity, assembly and the linear algebra."""

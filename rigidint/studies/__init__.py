@@ -1,0 +1,1 @@
+"""Studies built on the model: report, process zone, instants, sweep, bench, stress."""

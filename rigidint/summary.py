@@ -1,0 +1,62 @@
+"""The one summary of a run: what summary.json holds, what a sweep row and the explorer read."""
+
+from __future__ import annotations
+
+import platform
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import scipy
+
+from . import __version__
+
+if TYPE_CHECKING:
+    from .api import Simulation
+
+
+def summary(sim: Simulation, interrupted: bool = False) -> dict[str, Any]:
+    """Counts, peak, final values, stop reason, numerics, timings, parameters and versions."""
+    spec, eng, scene = sim.specimen, sim.engine, sim.scene
+    hist = eng.history
+    left = sorted({p for ev in hist for p in ev.left})
+    P_peak, w_peak = eng.peak
+    last = hist[-1] if hist else None
+    return {
+        "title": scene.title,
+        "counts": {
+            "generated": spec.n_generated,
+            "kept": spec.n_kept,
+            "pruned": spec.n_generated - spec.n_kept,
+            "interfaces": spec.m,
+            "cut_by_notch": int(spec.cut.sum()),
+            "events": len(hist),
+            "cracked": int(sum(len(ev.cracked) for ev in hist)),
+            "left": len(left),
+        },
+        "peak": {"P": P_peak, "w": w_peak},
+        "final": {
+            "w": last.w if last else 0.0,
+            "P_after": last.P_after if last else 0.0,
+            "W_f": last.W_f if last else 0.0,
+            "energy_released": last.energy_released if last else 0.0,
+        },
+        "stop_reason": "interrupted" if interrupted else eng.stop_reason,
+        "area_fraction": spec.packing.area_fractions(),
+        "specimen": {"width": spec.packing.width, "height": spec.packing.height},
+        "engine": eng.solver.name,
+        "numerics": {
+            "max_relative_residual": eng.max_residual,
+            "regularized_solves": eng.solver.regularized_solves,
+            "factorizations": getattr(eng.solver, "factorizations", len(hist) + 1),
+            "rank_one_updates": getattr(eng.solver, "updates", 0),
+        },
+        "timings": dict(sim.timings),
+        "parameters": scene.as_dict(),
+        "seed": scene["particles"]["seed"],
+        "versions": {
+            "rigidint": __version__,
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+            "scipy": scipy.__version__,
+        },
+    }
