@@ -1,48 +1,201 @@
-"""The explorer: one viser server, one shared simulation, a view and a panel.
+"""The explorer: one viser server, sessions and viewers.
 
-Every browser that connects sees the same simulation (the classroom case): the same scene, run
-and shown event, the same panel values. Each browser keeps its own camera (zoom, pan) and gets
-its own downloads. A browser that leaves costs nothing: no state is kept per browser.
+``sessions="private"`` (the default): each browser tab gets its own session (its own scene, run
+and shown event), made when it connects and closed when it leaves. ``sessions="shared"``: one
+session that every browser follows (a demo); the first browser may lock the controls, and the
+others then only watch. Everything a browser sees is client-scoped (``client.scene``,
+``client.gui``), so a browser that has not given the token (``token=...``) sees nothing.
 """
 
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass
+import dataclasses
+import hmac
+import ipaddress
+import secrets
+import sys
+import threading
+import urllib.parse
 from pathlib import Path
 
 import viser
 
 from rigidint.errors import RigidintError
-from rigidint.scene import Scene, load_scene
+from rigidint.model.pipeline import Pipeline
+from rigidint.scene import Scene, gallery, load_scene
 
-from .panel import Panel
-from .simulation import Frame, Simulation
-from .view import View
+from .guard import Guard
+from .session import Session
+from .viewer import Viewer
 
-#: the packaged scene the explorer opens when none is named
-DEFAULT_SCENE = "paper1987"
+#: the packaged scene the explorer opens when none is named (the paper's, with its grips, when
+#: installed; else the paper's plain tension specimen)
+DEFAULT_SCENE = "paper1987_grips"
+FALLBACK_SCENE = "paper1987"
+MODES = ("private", "shared")
 
 
-@dataclass
-class App:
-    server: viser.ViserServer
-    sim: Simulation
-    view: View
-    panel: Panel
-
-    def on_frame(self, frame: Frame) -> None:
-        with self.server.atomic():
-            self.view.update(frame)
-            self.panel.update(frame)
-
-    def close(self) -> None:
-        """Stop the worker (the caller owns the server)."""
-        self.sim.close()
+def default_scene_name() -> str:
+    return DEFAULT_SCENE if DEFAULT_SCENE in gallery() else FALLBACK_SCENE
 
 
 def open_scene(scene_path: str | Path | None) -> Scene:
-    return load_scene(DEFAULT_SCENE if scene_path is None else scene_path)
+    return load_scene(default_scene_name() if scene_path is None else scene_path)
+
+
+def is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+class App:
+    """Sessions and viewers on one server; ``attach(target)`` gives a target its viewer."""
+
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        scene: Scene,
+        *,
+        sessions: str = "private",
+        token: str | None = None,
+        autorun: bool = False,
+        speed: float = 20.0,
+        fps: float = 30.0,
+        pipeline: Pipeline | None = None,
+    ):
+        if sessions not in MODES:
+            raise RigidintError(f"--sessions: must be one of {', '.join(MODES)}, got {sessions!r}")
+        self.server, self.scene, self.mode, self.token = server, scene, sessions, token
+        self._kw = dict(autorun=autorun, speed=speed, fps=fps)
+        self._pipeline = pipeline  # built once: every new session starts from its stages
+        self._lock = threading.Lock()
+        self.viewers: dict[int | None, Viewer] = {}
+        self.sessions: dict[int | None, Session] = {}  # by client id (private) or None (shared)
+        self.lock_owner: int | None = None
+        self.guard = Guard()
+        self.guard.install(server)
+        self.shared: Session | None = None
+        if sessions == "shared":
+            self.shared = self._new_session()
+        server.on_client_connect(self._on_connect)
+        server.on_client_disconnect(self._on_disconnect)
+
+    def _new_session(self) -> Session:
+        s = Session(self.scene, **self._kw)  # type: ignore[arg-type]
+        if self._pipeline is not None:
+            p = self._pipeline
+            s.pipeline = dataclasses.replace(
+                p, _params=dict(p._params), runs=dict(p.runs), timings=dict(p.timings)
+            )
+        return s.start()
+
+    # -- browsers ------------------------------------------------------------------------------
+    def _on_connect(self, client: viser.ClientHandle) -> None:
+        self.guard.watch(
+            client,
+            notify=lambda title, body: client.add_notification(title, body, auto_close_seconds=4),
+        )
+        if self.token is None or self._token_in_url(client):
+            self.attach(client)
+        else:
+            self._ask_token(client)
+
+    def _token_in_url(self, client: viser.ClientHandle) -> bool:
+        """The token given in the websocket's URL (``?websocket=ws://host:port/?token=...``)."""
+        conn = self.server._websock_server._live_connections.get(client.client_id)
+        path = getattr(getattr(conn, "request", None), "path", "") or ""
+        given = urllib.parse.parse_qs(urllib.parse.urlsplit(path).query).get("token", [""])[0]
+        return self._token_ok(given)
+
+    def _token_ok(self, given: str) -> bool:
+        return self.token is not None and hmac.compare_digest(given.encode(), self.token.encode())
+
+    def _ask_token(self, client: viser.ClientHandle) -> None:
+        with client.gui.add_modal("This explorer needs a token") as modal:
+            client.gui.add_markdown("Type the token printed by `rigidint serve`.")
+            box = client.gui.add_text("Token", initial_value="")
+            go = client.gui.add_button("Open")
+
+        @go.on_click
+        def _(_) -> None:
+            if self._token_ok(box.value.strip()):
+                modal.close()
+                self.attach(client)
+            else:
+                client.add_notification("Wrong token", "Try again.", auto_close_seconds=4)
+
+    def _on_disconnect(self, client: viser.ClientHandle) -> None:
+        self.guard.forget(client.client_id)
+        with self._lock:
+            viewer = self.viewers.pop(client.client_id, None)
+            session = self.sessions.pop(client.client_id, None)
+            if self.lock_owner == client.client_id:
+                self.lock_owner = None
+                others = list(self.viewers.values())
+            else:
+                others = []
+        if viewer is not None:
+            viewer.close()
+        if session is not None and self.mode == "private":
+            session.close(timeout=0.0)
+        for v in others:
+            v.set_view_only(False)
+            if v.panel.lock is not None:
+                v.panel.lock.disabled = False
+
+    def attach(self, target) -> Viewer:
+        """A viewer for ``target`` (a client, or the server itself in tests), on its own session
+        (private) or on the shared one."""
+        cid = target.client_id if isinstance(target, viser.ClientHandle) else None
+        if self.mode == "private":
+            session = self._new_session()
+            shared = False
+        else:
+            assert self.shared is not None
+            session = self.shared
+            shared = True
+        with self._lock:
+            first = not any(k is not None for k in self.viewers) and cid is not None
+            locked = self.lock_owner is not None
+        viewer = Viewer(
+            target,
+            session,
+            shared=shared,
+            may_lock=shared and (first or cid is None),
+            on_lock=self._on_lock,
+        )
+        with self._lock:
+            self.viewers[cid] = viewer
+            self.sessions[cid] = session
+        if shared and locked:
+            viewer.set_view_only(True)
+        return viewer
+
+    def _on_lock(self, viewer: Viewer, locked: bool) -> None:
+        with self._lock:
+            if locked and self.lock_owner not in (None, viewer.client_id):
+                return
+            self.lock_owner = viewer.client_id if locked else None
+            others = [v for v in self.viewers.values() if v is not viewer]
+        for v in others:
+            v.set_view_only(locked)
+
+    def session_of(self, client_id: int | None) -> Session:
+        return self.sessions[client_id]
+
+    def close(self) -> None:
+        """Stop every session (the caller owns the server)."""
+        with self._lock:
+            sessions = {id(s): s for s in self.sessions.values()}
+            if self.shared is not None:
+                sessions[id(self.shared)] = self.shared
+        for s in sessions.values():
+            s.close()
 
 
 def build_app(
@@ -50,27 +203,34 @@ def build_app(
     scene_path: str | Path | None = None,
     *,
     scene: Scene | None = None,
-    autorun: bool = True,
+    sessions: str = "private",
+    token: str | None = None,
+    autorun: bool = False,
     speed: float = 20.0,
     fps: float = 30.0,
 ) -> App:
-    """Set up the explorer on ``server`` and start its solver worker (default: the paper's scene).
+    """Set up the explorer on ``server`` (default scene: ``default_scene_name()``).
 
-    ``autorun=False`` starts paused at event 0 (tests); ``speed`` is in events per second.
-    Returns once the first frame is sent; a scene that cannot be built raises RigidintError.
+    The specimen is built once here, so a scene that cannot be built raises RigidintError before
+    any browser comes; every session starts from that build. Sessions open paused at event 0
+    (``autorun=True``: running); ``speed`` is in events per second.
     """
     scene = scene or open_scene(scene_path)
-    sim = Simulation(scene, fps=fps, speed=speed, autorun=autorun)
-    view = View(server)
-    panel = Panel(server, sim)
-    app = App(server, sim, view, panel)
-    sim.on_frame = app.on_frame
-    sim.start()
-    if not sim.wait_frames(1, timeout=60.0):  # the camera fits the specimen before a browser comes
-        error = sim.info()["error"]
-        sim.close()
-        raise RigidintError(error or "the specimen took more than 60 s to build")
-    return app
+    pipeline = Pipeline()
+    pipeline.specimen(scene)
+    server.scene.set_up_direction("+y")
+    server.scene.world_axes.visible = False
+    server.scene.configure_environment_map(hdri=None)
+    return App(
+        server,
+        scene,
+        sessions=sessions,
+        token=token,
+        autorun=autorun,
+        speed=speed,
+        fps=fps,
+        pipeline=pipeline,
+    )
 
 
 def serve(args: argparse.Namespace) -> int:
@@ -78,16 +238,36 @@ def serve(args: argparse.Namespace) -> int:
     import time
 
     scene = open_scene(args.scene)  # a bad scene fails here, before a server starts
-    server = viser.ViserServer(host=args.host, port=args.port, verbose=False)
+    token = getattr(args, "token", None)
+    host = args.host
+    if not is_loopback(host):
+        print(
+            f"rigidint: warning: --host {host} lets other machines on the network connect; "
+            "they need the token",
+            file=sys.stderr,
+            flush=True,
+        )
+        token = token or secrets.token_urlsafe(12)
+    if token is not None and (not token.strip() or len(token) > 200):
+        raise RigidintError("--token: give 1-200 characters")
+    server = viser.ViserServer(host=host, port=args.port, verbose=False)
     try:
-        app = build_app(server, scene=scene)
+        app = build_app(
+            server, scene=scene, sessions=getattr(args, "sessions", "private"), token=token
+        )
     except BaseException:
         server.stop()
         raise
-    local = args.host in ("127.0.0.1", "localhost", "0.0.0.0", "::")
-    url = f"http://{'localhost' if local else args.host}:{server.get_port()}"
-    where = f" (listening on {args.host})" if args.host in ("0.0.0.0", "::") else ""
+    name = "localhost" if is_loopback(host) or host in ("0.0.0.0", "::") else host
+    port = server.get_port()
+    url = f"http://{name}:{port}"
+    if token is not None:
+        q = urllib.parse.quote(token, safe="")
+        url += f"/?websocket=ws://{name}:{port}/%3Ftoken%3D{q}"
+    where = f" (listening on {host})" if host in ("0.0.0.0", "::") else ""
     print(f"rigidint explorer: {url}{where}  (Ctrl-C to stop)", flush=True)
+    if token is not None:
+        print(f"rigidint explorer: token {token}", flush=True)
     try:
         while True:
             time.sleep(3600)

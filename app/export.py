@@ -1,17 +1,25 @@
-"""Downloads from the panel: the curve (CSV) and the picture (SVG from the geometry, or PNG)."""
+"""Downloads from the panel: the curve (CSV), the scene (TOML), the picture (SVG from the
+geometry, with legend, P-w plot and caption; or the browser's PNG)."""
 
 from __future__ import annotations
 
+import html
 import io
+import json
+import math
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from rigidint.io.outputs import write_events
+from rigidint.model.cells import chord_ends
 
-from .layers import BAND_WIDTH, COLORS, frame_segments
-from .simulation import Frame
+from .layers import BAND_LABELS, BAND_WIDTH, COLORS, frame_segments
+from .plots import nice_ceiling
+from .session import Frame
+from .units import US, Units
 
 
 def curve_csv(frame: Frame) -> bytes:
@@ -26,19 +34,53 @@ def _hex(rgb: tuple[int, int, int]) -> str:
     return "#{:02x}{:02x}{:02x}".format(*rgb)
 
 
-def picture_svg(frame: Frame, px_per_in: float = 40.0) -> str:
-    """The shown event as an SVG drawing (y up, like the view)."""
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            raise ValueError(f"not a TOML number: {v}")
+        return repr(v)  # shortest text that reads back as the same float
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)  # a TOML basic string (same escapes)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def scene_toml(frame: Frame) -> bytes:
+    """The scene this run uses, every value written out: ``rigidint run`` on it gives the same
+    events (byte-identical events.csv); a particle file is named by its absolute path."""
+    sc = frame.scene
+    out = [f"title = {_toml_value(sc.title)}", f"description = {_toml_value(sc.description)}"]
+    for table, values in sc.values.items():
+        if table == "supports":
+            continue
+        out.append(f"\n[{table}]")
+        out.extend(f"{k} = {_toml_value(v)}" for k, v in values.items())
+    for sup in sc.values.get("supports", []):
+        out.append("\n[[supports]]")
+        out.extend(f"{k} = {_toml_value(v)}" for k, v in sup.items())
+    return ("\n".join(out) + "\n").encode()
+
+
+def picture_svg(frame: Frame, u: Units = US, px_per_in: float = 40.0) -> str:
+    """The shown event as an SVG drawing (y up, like the view), with the legend, the P-w plot
+    (the shown event marked) and a caption (scene, event, w, P)."""
     spec = frame.spec
     W, H = spec.packing.width, spec.packing.height
     pad = 0.3
+    side = 0.62 * H  # the legend and plot column, in
+    cap = 0.09 * H  # the caption's height, in
+    vw, vh = W + side + 3 * pad, H + cap + 2 * pad
     out = io.StringIO()
-    wpx, hpx = (W + 2 * pad) * px_per_in, (H + 2 * pad) * px_per_in
     out.write(
-        f'<svg xmlns="http://www.w3.org/2000/svg" width="{wpx:.0f}" height="{hpx:.0f}" '
-        f'viewBox="{-pad:.3f} {-pad:.3f} {W + 2 * pad:.3f} {H + 2 * pad:.3f}">\n'
-        f'<rect x="{-pad:.3f}" y="{-pad:.3f}" width="{W + 2 * pad:.3f}" '
-        f'height="{H + 2 * pad:.3f}" fill="white"/>\n'
-        f'<g transform="translate(0 {H:.6g}) scale(1 -1)">\n'
+        f'<svg xmlns="http://www.w3.org/2000/svg" width="{vw * px_per_in:.0f}" '
+        f'height="{vh * px_per_in:.0f}" viewBox="{-pad:.3f} {-pad:.3f} {vw:.3f} {vh:.3f}">\n'
+        f'<rect x="{-pad:.3f}" y="{-pad:.3f}" width="{vw:.3f}" height="{vh:.3f}" fill="white"/>\n'
+        f'<g id="specimen" transform="translate(0 {H:.6g}) scale(1 -1)">\n'
     )
     px = 1.0 / px_per_in  # one screen pixel, in
     for p, poly in enumerate(frame.cells.polygons):
@@ -58,13 +100,99 @@ def picture_svg(frame: Frame, px_per_in: float = 40.0) -> str:
     for k, (b, width) in enumerate(zip(frame.lines.bands, BAND_WIDTH, strict=True)):
         segs(b, COLORS[("band40", "band60", "band80")[k]], width, f"band{k}")
     segs(frame.lines.cracks, COLORS["crack"], 2.0, "cracks")
+    if len(frame.cracked_now):
+        segs(chord_ends(spec, frame.cracked_now), COLORS["now"], 6.0, "now")
     fs = frame_segments(spec)
     segs(fs["outline"], (150, 150, 150), 1.0, "outline")
     segs(fs["support"], COLORS["support"], 5.0, "support")
     segs(fs["load"], COLORS["load"], 5.0, "load")
     segs(fs["notch"], COLORS["notch"], 5.0, "notch")
-    out.write("</g>\n</svg>\n")
+    out.write("</g>\n")
+    x0 = W + pad
+    fs_ = 0.028 * H  # font size, in
+    out.write(_legend_svg(x0, 0.0, side, fs_))
+    out.write(_plot_svg(frame, u, x0, 0.42 * H, side, 0.5 * H, fs_))
+    P, w = frame.state.P, frame.state.w
+    title = frame.scene.title or "rigidint"
+    caption = (
+        f"{title}. Event {frame.shown} of {len(frame.history)}: "
+        f"w = {u.W(w)}, P = {u.F(P)}; {len(frame.lines.cracked)} interfaces cracked."
+    )
+    out.write(
+        f'<text id="caption" x="0" y="{H + 0.6 * cap:.3f}" font-family="sans-serif" '
+        f'font-size="{1.1 * fs_:.3f}">{html.escape(caption)}</text>\n'
+    )
+    out.write("</svg>\n")
     return out.getvalue()
+
+
+def _legend_svg(x: float, y: float, w: float, fs: float) -> str:
+    rows = [
+        ("band40", "line", f"Qn/Rv {BAND_LABELS[0]}"),
+        ("band60", "line", f"Qn/Rv {BAND_LABELS[1]}"),
+        ("band80", "line", f"Qn/Rv {BAND_LABELS[2]}"),
+        ("crack", "line", "crack"),
+        ("now", "line", "cracks at this event"),
+        ("particle", "box", "particle"),
+        ("edge_particle", "box", "supported / loaded particle"),
+        ("left", "box", "particle that broke away"),
+        ("support", "line", "support"),
+        ("load", "line", "loaded edge"),
+        ("notch", "line", "notch"),
+    ]
+    out = ['<g id="legend" font-family="sans-serif">']
+    dy = 1.5 * fs
+    for k, (name, kind, label) in enumerate(rows):
+        yy = y + (k + 1) * dy
+        c = _hex(COLORS[name])
+        if kind == "line":
+            out.append(
+                f'<line x1="{x:.3f}" y1="{yy - fs / 3:.3f}" x2="{x + 2 * fs:.3f}" '
+                f'y2="{yy - fs / 3:.3f}" stroke="{c}" stroke-width="{fs / 3:.3f}"/>'
+            )
+        else:
+            out.append(
+                f'<rect x="{x:.3f}" y="{yy - 0.8 * fs:.3f}" width="{fs:.3f}" height="{fs:.3f}" '
+                f'fill="{c}" stroke="#999" stroke-width="{fs / 20:.3f}"/>'
+            )
+        out.append(
+            f'<text x="{x + 2.6 * fs:.3f}" y="{yy:.3f}" font-size="{fs:.3f}">'
+            f"{html.escape(label)}</text>"
+        )
+    out.append("</g>\n")
+    return "\n".join(out)
+
+
+def _plot_svg(frame: Frame, u: Units, x: float, y: float, w: float, h: float, fs: float) -> str:
+    """The P-w sawtooth so far in a box at (x, y) (SVG coordinates, y down)."""
+    hist = frame.history
+    ws = np.array([0.0] + [v for ev in hist for v in (ev.w, ev.w)]) * u.w_f
+    Ps = np.array([0.0] + [v for ev in hist for v in (ev.P_peak, ev.P_after)]) * u.force_f
+    xmax = nice_ceiling(1.05 * ws.max()) if ws.max() > 0 else 1.0
+    ymax = nice_ceiling(1.05 * Ps.max()) if Ps.max() > 0 else 1.0
+    left, bottom = x + 3.5 * fs, y + h - 2.5 * fs
+    pw, ph = w - 4.0 * fs, h - 4.0 * fs
+
+    def X(v):
+        return left + pw * v / xmax
+
+    def Y(v):
+        return bottom - ph * v / ymax
+
+    pts = " ".join(f"{X(a):.3f},{Y(b):.3f}" for a, b in zip(ws, Ps, strict=True))
+    k = frame.shown
+    mx, my = ws[2 * k] if k else 0.0, Ps[2 * k] if k else 0.0
+    return (
+        f'<g id="plot" font-family="sans-serif" font-size="{fs:.3f}">'
+        f'<rect x="{left:.3f}" y="{bottom - ph:.3f}" width="{pw:.3f}" height="{ph:.3f}" '
+        f'fill="none" stroke="#888" stroke-width="{fs / 15:.3f}"/>'
+        f'<polyline points="{pts}" fill="none" stroke="#1f4e9c" stroke-width="{fs / 8:.3f}"/>'
+        f'<circle cx="{X(mx):.3f}" cy="{Y(my):.3f}" r="{fs / 3:.3f}" fill="#d7141e"/>'
+        f'<text x="{left:.3f}" y="{bottom - ph - 0.5 * fs:.3f}">P ({u.force}), '
+        f"0 to {ymax:g}</text>"
+        f'<text x="{left:.3f}" y="{bottom + 1.5 * fs:.3f}">w ({u.w}), 0 to {xmax:g}</text>'
+        "</g>\n"
+    )
 
 
 def png_bytes(image: np.ndarray) -> bytes:

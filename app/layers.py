@@ -32,6 +32,8 @@ COLORS = {
     "notch": (120, 0, 140),
     "support": (0, 120, 60),  # a support region that holds (tension: the bottom edge, u_y = 0)
     "load": (200, 0, 120),  # a region moved by w (tension: the top edge, u_y = w)
+    "now": (255, 205, 0),  # interfaces that crack at the shown event (their chords)
+    "selection": (0, 170, 220),  # the clicked particle's cell outline or interface's chord
 }
 #: line widths (screen pixels) of the force bands: the paper's dotted / dashed / solid
 BAND_WIDTH = (1.5, 3.0, 5.0)
@@ -104,6 +106,7 @@ class Lines:
     """The line layers at one state: (n, 2, 2) segments, in."""
 
     bands: tuple[np.ndarray, np.ndarray, np.ndarray]  # 40-60, 60-80, >= 80 % (center to center)
+    band_ids: tuple[np.ndarray, np.ndarray, np.ndarray]  # (b,) int64: the interfaces of each band
     cracked: np.ndarray  # (c,) int64: cracked interfaces still in the system, ascending
     cracks: np.ndarray  # wavy polylines along their chords, as segments
 
@@ -120,7 +123,12 @@ def build_lines(spec: Specimen, state: State) -> Lines:
     ids = force_levels(state.ratio, state.cracked, state.gone)
     bands = tuple(center_segments(spec, b) for b in ids)
     cracked = np.flatnonzero(state.cracked & ~state.gone)
-    return Lines(bands=bands, cracked=cracked, cracks=crack_segments(spec, cracked))  # type: ignore[arg-type]
+    return Lines(
+        bands=bands,  # type: ignore[arg-type]
+        band_ids=tuple(ids),  # type: ignore[arg-type]
+        cracked=cracked,
+        cracks=crack_segments(spec, cracked),
+    )
 
 
 def frame_segments(spec: Specimen) -> dict[str, np.ndarray]:

@@ -1,31 +1,61 @@
-"""The side panel: scene inputs, run controls, event slider, live plots, status, legend, export.
+"""The side panel of one viewer: title, status, run controls, plots, scene inputs, selection,
+display, explanations, legend, export.
 
-The panel is ``server.gui``, so every browser sees the same controls and values (one shared
-simulation). Callbacks are thin: they ask the Simulation and return. The worker assigns only the
-event slider (an update without a client, ignored); scene inputs assigned in code (tests, the
-revert of an invalid value) go through their callbacks like a browser's change.
+Callbacks are thin: they check the value (every input is checked here, at the server: clamped to
+the control's range or refused with a notice to that browser only) and ask the Session. The panel
+shows the values the session runs, whoever changed them: after every frame the inputs are put to
+the scene's values without calling their callbacks (``show_value``).
 """
 
 from __future__ import annotations
 
 import html
+import math
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import viser
-import viser.uplot as vu
+from viser._messages import GuiUpdateMessage
 
 from rigidint.errors import RigidintError
 
-from . import export
+from . import export, plots
 from .layers import BAND_LABELS, BAND_WIDTH, COLORS
-from .simulation import Frame, Simulation
+from .session import MAX_SPEED, Frame
+from .units import UNITS
+from .words import EXPLAIN, status_markdown
+
+if TYPE_CHECKING:
+    from .viewer import Viewer
 
 EVENT_HOLD_S = 0.5  # the worker leaves the event slider alone this long after a browser moved it
-W_UNIT = 1e-3  # plots show w in 10^-3 in
-E_UNIT = 1e-3  # and energies in 10^-3 lbf*in
+SEED_MAX = 2**31 - 1
+STYLE = """<style>
+.mantine-Text-root, .mantine-InputWrapper-label, .mantine-Button-label, .mantine-Input-input,
+.mantine-Accordion-label, .mantine-Slider-markLabel, .mantine-NumberInput-input, p, li, td
+{ font-size: 14px !important; }
+.mantine-Slider-markLabel { font-size: 14px !important; }
+</style>"""
+
+#: scene inputs: label, scene key, min, max, step
+SLIDERS = (
+    ("beta (influence radius / disc radius)", "interfaces.beta", 1.05, 1.6, 0.01),
+    ("Notch depth (in)", "notch.depth", 0.0, 10.0, 0.25),
+    ("Largest diameter d_max (in)", "particles.d_max", 0.6, 3.0, 0.05),
+    ("Smallest diameter d_min (in)", "particles.d_min", 0.2, 1.5, 0.05),
+    ("Fuller exponent q", "particles.q", 0.1, 1.5, 0.05),
+)
+FULLER_KEYS = ("particles.d_max", "particles.d_min", "particles.q")
+
+
+def show_value(handle, value: Any) -> None:
+    """Put ``value`` in ``handle`` and send it to its browser(s), without calling its callbacks
+    (and even when the server already holds it: the browser may show what it typed)."""
+    impl = handle._impl
+    impl.value = value
+    impl.gui_api._websock_interface.queue_message(GuiUpdateMessage(impl.uuid, {"value": value}))
 
 
 def _hex(name: str) -> str:
@@ -39,244 +69,231 @@ def legend_html() -> str:
     ):
         rows.append(
             f'<span style="display:inline-block;width:28px;height:{BAND_WIDTH[k] + 0.5:.1f}px;'
-            f'background:{_hex(name)};vertical-align:middle"></span> Qn/R<sub>v</sub> {label}'
+            f'background:{_hex(name)};vertical-align:middle"></span> '
+            f"Q<sub>n</sub>/R<sub>v</sub> {label} (how close to cracking)"
         )
-    rows.append(f'<span style="color:{_hex("crack")}">&#8767;&#8767;</span> crack (wavy chord)')
+    rows.append(f'<span style="color:{_hex("crack")}">&#8767;&#8767;</span> crack (wavy line)')
+    rows.append(
+        f'<span style="display:inline-block;width:28px;height:6px;background:{_hex("now")};'
+        'vertical-align:middle"></span> cracks at the shown event'
+    )
     for name, label in (
         ("particle", "particle"),
         ("edge_particle", "supported / loaded particle"),
-        ("left", "particle that left (or carries nothing)"),
+        ("left", "particle that broke away (or carries nothing)"),
     ):
         rows.append(
             f'<span style="display:inline-block;width:14px;height:14px;background:{_hex(name)};'
             f'border:1px solid #999;vertical-align:middle"></span> {label}'
         )
     for name, label in (
-        ("support", "support (tension: bottom edge, u<sub>y</sub> = 0)"),
-        ("load", "loaded (tension: top edge, u<sub>y</sub> = w)"),
+        ("support", "support (held)"),
+        ("load", "loaded edge (moved by w)"),
         ("notch", "notch"),
     ):
         rows.append(
             f'<span style="display:inline-block;width:28px;height:5px;background:{_hex(name)};'
             f'vertical-align:middle"></span> {label}'
         )
-    return '<div style="font-size:0.8em;line-height:1.6">' + "<br>".join(rows) + "</div>"
+    return '<div style="font-size:14px;line-height:1.6">' + "<br>".join(rows) + "</div>"
 
 
-def status_markdown(info: dict[str, Any], error: str = "") -> str:
-    if not info:
-        return "building the specimen ..." + (f"\n\n**error:** {error}" if error else "")
-    P_peak, w_peak = info["peak"]
-    runs = info["runs"]
-    state = "running" if info.get("running") and not info["finished"] else "paused"
-    if info["finished"]:
-        state = f"finished ({info['stop_reason']})"
-    lines = [
-        f"**{info['particles']} particles** ({info['generated']} generated), "
-        f"**{info['interfaces']} interfaces**",
-        f"{info['events']} events, {state}",
-        f"event {info['shown']}: w = {info['w']:.4g} in, P = {info['P']:.4g} lbf; "
-        f"{info['cracked']} cracked, {info['left']} left",
-        f"peak {P_peak:.4g} lbf at w = {w_peak:.4g} in",
-        f"{1e3 * info['time_per_event']:.2f} ms/event; rebuilt in "
-        f"{1e3 * info['build_time']:.0f} ms (runs: packing {runs.get('packing', 0)}, "
-        f"network {runs.get('network', 0)}, specimen {runs.get('specimen', 0)})",
-    ]
-    if error:
-        lines.append(f"**error:** {html.escape(error)}")
-    return "  \n".join(lines)
-
-
-def curve_data(frame: Frame) -> tuple[np.ndarray, ...]:
-    """P-w sawtooth: (w, P, shown) with w in 10^-3 in; two points per event (and a last x with
-    no y, see _pad_x), the shown event marked."""
-    h = frame.history
-    n = len(h)
-    w = np.zeros(2 * n + 1)
-    P = np.zeros(2 * n + 1)
-    if n:
-        w[1::2] = w[2::2] = [ev.w for ev in h]
-        P[1::2] = [ev.P_peak for ev in h]
-        P[2::2] = [ev.P_after for ev in h]
-    mark = np.full_like(P, np.nan)
-    k = frame.shown
-    idx = [0] if k == 0 else [2 * k - 1, 2 * k]
-    mark[idx] = P[idx]
-    return _pad_x((w / W_UNIT, P, mark))
-
-
-def energy_data(frame: Frame) -> tuple[np.ndarray, ...]:
-    """(w, W_f, energy released, shown W_f): one point per event, energies in 10^-3 lbf*in."""
-    h = frame.history
-    w = np.array([0.0] + [ev.w for ev in h]) / W_UNIT
-    Wf = np.array([0.0] + [ev.W_f for ev in h]) / E_UNIT
-    rel = np.array([0.0] + [ev.energy_released for ev in h]) / E_UNIT
-    mark = np.full_like(Wf, np.nan)
-    mark[frame.shown] = Wf[frame.shown]
-    return _pad_x((w, Wf, rel, mark))
-
-
-def _pad_x(data: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
-    """One more x, 4 % beyond the largest, with no y: viser fits x to the data, and the mark
-    of the newest event would sit on the plot's edge."""
-    x = data[0]
-    right = 1.04 * x.max() if x.max() > 0 else 1.0
-    return (np.append(x, right), *(np.append(y, np.nan) for y in data[1:]))
-
-
-def nice_ceiling(x: float) -> float:
-    """The smallest of 1, 1.5, 2, 3, 5, 7.5 x 10^k at or above x (axis ranges change rarely)."""
-    if not x > 0:
-        return 1.0
-    e = 10.0 ** np.floor(np.log10(x))
-    for m in (1.0, 1.5, 2.0, 3.0, 5.0, 7.5, 10.0):
-        if m * e >= x * (1 - 1e-12):
-            return float(m * e)
-    return float(10 * e)
-
-
-def _scales(ymax: float) -> dict[str, vu.Scale]:
-    # a fixed y range: uPlot's auto range turns NaN (the gaps of the "shown" marker) into NaN
-    return {
-        "x": vu.Scale(time=False, auto=True),
-        "y": vu.Scale(auto=False, range=(0.0, ymax)),
-    }
+def title_html(title: str, description: str) -> str:
+    """The scene's title and description on top of the panel, and as the page title (viser has
+    no page-title call: a failing image's handler sets it)."""
+    js = html.escape(title.replace("\\", "\\\\").replace("'", "\\'"), quote=True)
+    return (
+        f'<div style="font-size:14px"><b style="font-size:16px">{html.escape(title)}</b>'
+        f'<p style="margin:4px 0 0 0">{html.escape(description)}</p></div>'
+        f'<img src="data:image/gif;base64,invalid" style="display:none" '
+        f"onerror=\"document.title='{js}'\">" + STYLE
+    )
 
 
 class Panel:
-    def __init__(self, server: viser.ViserServer, sim: Simulation):
-        self.server, self.sim = server, sim
-        gui = server.gui
+    def __init__(self, viewer: Viewer):
+        self.viewer = viewer
+        self.session = viewer.session
+        gui = viewer.target.gui
+        self.gui = gui
         gui.configure_theme(control_width="large", show_logo=False)
         gui.main_panel.dock_right()
-        self.status = gui.add_markdown("building the specimen ...")
+        scene = self.session.scene
+        self.title = gui.add_html(title_html(scene.title or "rigidint", scene.description))
+        self.status = gui.add_markdown("Building the specimen ...")
         self._last: dict[str, Any] = {}
         self._event_touched = 0.0  # time.monotonic() of a browser's last event-slider change
+        self.inputs: dict[str, Any] = {}  # scene key -> handle
 
         with gui.add_folder("Run"):
             self.run = gui.add_button("Run", icon=viser.Icon.PLAYER_PLAY)
             self.pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
             self.step = gui.add_button("Step", icon=viser.Icon.PLAYER_TRACK_NEXT)
+            self.step_back = gui.add_button("Step back", icon=viser.Icon.PLAYER_TRACK_PREV)
             self.reset = gui.add_button("Reset", icon=viser.Icon.REFRESH)
             self.speed = gui.add_slider(
                 "Speed (events/s)",
                 min=0,
-                max=200,
+                max=int(MAX_SPEED),
                 step=1,
-                initial_value=sim._speed,
+                initial_value=int(self.session.speed),
                 hint="0 = as fast as the solver goes (frames are still throttled)",
             )
             self.event = gui.add_slider("Event", min=0, max=1, step=1, initial_value=0)
+        u = viewer.units
         self.plot_P = gui.add_uplot(
-            data=(np.zeros(1), np.zeros(1), np.full(1, np.nan)),
-            series=(
-                vu.Series(label="w (1e-3 in)"),
-                vu.Series(label="P (lbf)", stroke="#1f4e9c", width=2),
-                vu.Series(
-                    label="shown",
-                    stroke="#d7141e",
-                    width=3,
-                    points=vu.Series_Points(show=True, size=9, fill="#d7141e"),
-                ),
-            ),
-            title="Load P vs displacement w",
-            scales=_scales(1.0),
+            data=(np.zeros(1), np.zeros(1), np.full(1, np.nan), *[np.full(1, np.nan)] * 3),
+            series=plots.p_series(u, ()),
+            title="Load P against displacement w",
+            scales=plots.scales(1.0, 1.0),
             aspect=1.6,
             padding=(12, 24, 0, 0),
         )
         self.plot_E = gui.add_uplot(
-            data=(np.zeros(1), np.zeros(1), np.zeros(1), np.full(1, np.nan)),
-            series=(
-                vu.Series(label="w (1e-3 in)"),
-                vu.Series(label="W_f (1e-3 lbf in)", stroke="#2a7d2a", width=2),
-                vu.Series(label="released", stroke="#d58a00", width=2),
-                vu.Series(
-                    label="shown",
-                    stroke="#d7141e",
-                    width=0,
-                    points=vu.Series_Points(show=True, size=9, fill="#d7141e"),
-                ),
+            data=(
+                np.zeros(1),
+                np.zeros(1),
+                np.zeros(1),
+                np.full(1, np.nan),
+                *[np.full(1, np.nan)] * 3,
             ),
-            title="Fracture energy W_f and energy released vs w",
-            scales=_scales(1.0),
+            series=plots.e_series(u, ()),
+            title="Fracture energy W_f and energy released against w",
+            scales=plots.scales(1.0, 1.0),
             aspect=1.6,
             padding=(12, 24, 0, 0),
         )
-        sc = sim.scene
-        p = sc["particles"]
-        self._width0 = sc["specimen"]["width"]  # the scene file's width ("auto" or a number)
+        self.clear_ghosts = gui.add_button("Clear earlier runs", icon=viser.Icon.ERASER)
+        p = scene["particles"]
+        self._width0 = scene["specimen"]["width"]  # the scene file's width ("auto" or a number)
         with gui.add_folder("Specimen"):
             self.gradation = gui.add_dropdown(
                 "Gradation", options=("paper1987", "fuller"), initial_value=p["gradation"]
             )
-            fuller = p["gradation"] == "fuller"
-            self.d_max = gui.add_slider(
-                "d_max (in)",
-                min=0.6,
-                max=3.0,
-                step=0.05,
-                initial_value=p["d_max"],
-                disabled=not fuller,
-            )
-            self.d_min = gui.add_slider(
-                "d_min (in)",
-                min=0.2,
-                max=1.5,
-                step=0.05,
-                initial_value=p["d_min"],
-                disabled=not fuller,
-            )
-            self.q = gui.add_slider(
-                "Fuller q",
-                min=0.1,
-                max=1.5,
-                step=0.05,
-                initial_value=p["q"],
-                disabled=not fuller,
-            )
-            self.beta = gui.add_slider(
-                "beta", min=1.05, max=1.6, step=0.01, initial_value=sc["interfaces"]["beta"]
-            )
-            self.notch = gui.add_slider(
-                "Notch depth (in)", min=0.0, max=10.0, step=0.25, initial_value=sc["notch"]["depth"]
-            )
-            self.seed = gui.add_number("Seed", initial_value=p["seed"], min=0, step=1)
+            for label, key, lo, hi, step in SLIDERS:
+                self.inputs[key] = gui.add_slider(
+                    label,
+                    min=lo,
+                    max=hi,
+                    step=step,
+                    initial_value=min(hi, max(lo, scene.get(key))),
+                    disabled=key in FULLER_KEYS and p["gradation"] != "fuller",
+                )
+            self.seed = gui.add_text("Seed (whole number)", initial_value=str(p["seed"]))
+        with gui.add_folder("Selection"):
+            self.selection = gui.add_markdown("Click a particle or an interface.")
+            self.clear_selection = gui.add_button("Clear selection")
+        with gui.add_folder("Display"):
+            self.units = gui.add_dropdown("Units", options=("US", "SI"), initial_value=u.name)
+            self.reset_view = gui.add_button("Reset view", icon=viser.Icon.FOCUS_CENTERED)
+        with gui.add_folder("What am I seeing?", expand_by_default=False):
+            gui.add_markdown(EXPLAIN)
         with gui.add_folder("Legend"):
             gui.add_html(legend_html())
-        with gui.add_folder("Export"):
+        with gui.add_folder("Export", expand_by_default=False):
             self.csv = gui.add_button("Curve (CSV)", icon=viser.Icon.DOWNLOAD)
             self.svg = gui.add_button("Picture (SVG)", icon=viser.Icon.DOWNLOAD)
+            self.save = gui.add_button("Save scene (TOML)", icon=viser.Icon.DEVICE_FLOPPY)
             self.png = gui.add_button("Screenshot (PNG)", icon=viser.Icon.CAMERA)
+        self.lock: viser.GuiCheckboxHandle | None = None
+        if viewer.shared:
+            with gui.add_folder("Sharing"):
+                self.lock = gui.add_checkbox(
+                    "Lock controls",
+                    initial_value=False,
+                    hint="only this browser may change the run; the others watch",
+                    disabled=not viewer.may_lock,
+                )
         self._wire()
+
+    # -- controls that change the run ----------------------------------------------------------
+    def controls(self) -> list:
+        """The handles that change the run (disabled in a viewer that may only watch)."""
+        return [
+            self.run,
+            self.pause,
+            self.step,
+            self.step_back,
+            self.reset,
+            self.speed,
+            self.event,
+            self.gradation,
+            *self.inputs.values(),
+            self.seed,
+            self.clear_ghosts,
+        ]
+
+    def set_view_only(self, view_only: bool) -> None:
+        fuller = self.session.scene.get("particles.gradation") == "fuller"
+        for h in self.controls():
+            key = next((k for k, v in self.inputs.items() if v is h), None)
+            h.disabled = view_only or (key in FULLER_KEYS and not fuller)
 
     # -- callbacks ---------------------------------------------------------------------------
     def _wire(self) -> None:
-        sim = self.sim
-        self.run.on_click(lambda _: sim.run())
-        self.pause.on_click(lambda _: sim.pause())
-        self.step.on_click(lambda _: sim.step())
-        self.reset.on_click(lambda _: sim.reset())
+        s = self.session
+        v = self.viewer
+        self.run.on_click(lambda e: v.allowed(e) and s.run())
+        self.pause.on_click(lambda e: v.allowed(e) and s.pause())
+        self.step.on_click(lambda e: v.allowed(e) and s.step())
+        self.step_back.on_click(lambda e: v.allowed(e) and s.step_back())
+        self.reset.on_click(lambda e: v.allowed(e) and s.reset())
+        self.clear_ghosts.on_click(lambda e: v.allowed(e) and s.clear_ghosts())
+        self.clear_selection.on_click(lambda e: v.select(None))
+        self.reset_view.on_click(lambda e: v.view.fit_camera())
 
-        self.speed.on_update(lambda _: sim.set_speed(self.speed.value))
+        @self.speed.on_update
+        def _(e: viser.GuiEvent) -> None:
+            val = self._number(e, self.speed, 0.0, MAX_SPEED, s.speed)
+            if val is not None:
+                s.set_speed(val)
 
         @self.event.on_update
         def _(e: viser.GuiEvent) -> None:
-            if e.client is not None:
+            n = len(s.history())
+            val = self._number(e, self.event, 0, n, self._last.get("shown", 0), integer=True)
+            if val is not None:
                 self._event_touched = time.monotonic()
-                sim.show(int(self.event.value))
+                s.show(int(val))
 
-        self._bind(self.beta, "interfaces.beta", float)
-        self._bind(self.notch, "notch.depth", float)
-        self._bind(self.seed, "particles.seed", int)
-        self._bind(self.d_max, "particles.d_max", float)
-        self._bind(self.d_min, "particles.d_min", float)
-        self._bind(self.q, "particles.q", float)
+        for _label, key, lo, hi, _step in SLIDERS:
+            self._bind(self.inputs[key], key, lo, hi)
+
+        @self.seed.on_update
+        def _(e: viser.GuiEvent) -> None:
+            if not v.allowed(e):
+                return show_value(self.seed, str(s.scene.get("particles.seed")))
+            text = self.seed.value.strip()
+            old = s.scene.get("particles.seed")
+            try:
+                x = float(text)
+            except ValueError:
+                x = math.nan
+            if not math.isfinite(x) or x != int(x):
+                return self._refuse(e, self.seed, str(old), f"Seed: {text!r} is not a whole number")
+            seed = min(SEED_MAX, max(0, int(x)))
+            show_value(self.seed, str(seed))
+            self._apply(e, {"particles.seed": seed}, self.seed, str(old))
+
         self.gradation.on_update(self._on_gradation)
+
+        @self.units.on_update
+        def _(e: viser.GuiEvent) -> None:
+            v.set_units(UNITS.get(self.units.value, UNITS["US"]))
+
+        if self.lock is not None:
+            lock = self.lock
+
+            @lock.on_update
+            def _(e: viser.GuiEvent) -> None:
+                if e.client is not None:
+                    v.on_lock(bool(lock.value))
 
         self.csv.on_click(self._send(lambda f: ("rigidint_curve.csv", export.curve_csv(f))))
         self.svg.on_click(
-            self._send(lambda f: ("rigidint_picture.svg", export.picture_svg(f).encode()))
+            self._send(lambda f: ("rigidint_picture.svg", export.picture_svg(f, v.units).encode()))
         )
+        self.save.on_click(self._send(lambda f: ("rigidint_scene.toml", export.scene_toml(f))))
 
         @self.png.on_click
         def _(e: viser.GuiEvent) -> None:
@@ -291,45 +308,82 @@ class Panel:
                 "rigidint_view.png", export.png_bytes(img), save_immediately=True
             )
 
+    def _refuse(self, e: viser.GuiEvent, handle, back: Any, message: str) -> None:
+        """Tell that browser (only) and put the control back."""
+        show_value(handle, back)
+        if e.client is not None:
+            e.client.add_notification("Not applied", message, auto_close_seconds=6, color="red")
+
+    def _number(
+        self,
+        e: viser.GuiEvent,
+        handle,
+        lo: float,
+        hi: float,
+        back: float,
+        integer: bool = False,
+    ) -> float | None:
+        """The control's value clamped to [lo, hi] (shown back when clamped); None: refused
+        (not a finite number, or not allowed for this viewer)."""
+        if e.client is not None and not self.viewer.allowed(e):
+            show_value(handle, back)
+            return None
+        raw = handle.value
+        if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not math.isfinite(raw):
+            self._refuse(e, handle, back, f"{handle.label}: {raw!r} is not a number")
+            return None
+        val = min(hi, max(lo, float(raw)))
+        if integer:
+            val = float(round(val))
+        if val != raw or e.client is not None:
+            show_value(handle, type(handle.value)(val) if not integer else int(val))
+        return val
+
     def _on_gradation(self, e: viser.GuiEvent) -> None:
         """A preset; a Fuller grading needs a fixed width (the paper's is "auto": take the one
         packed now); switching back restores the scene file's width."""
+        sc = self.session.scene
+        old = sc.get("particles.gradation")
+        if e.client is not None and not self.viewer.allowed(e):
+            return show_value(self.gradation, old)
         g = self.gradation.value
-        sc = self.sim.scene
-        if sc.get("particles.gradation") != g:
-            changes: dict[str, Any] = {"particles.gradation": g}
-            frame = self.sim.last_frame
-            if g == "fuller" and sc.get("specimen.width") == "auto" and frame is not None:
-                changes["specimen.width"] = round(frame.spec.packing.width, 2)
-            if g == "paper1987" and self._width0 == "auto":
-                changes["specimen.width"] = "auto"
-            if not self._apply(e, changes, self.gradation):
-                return  # (put back, which called this again)
-        for h in (self.d_max, self.d_min, self.q):
-            h.disabled = g != "fuller"
+        if g not in ("paper1987", "fuller"):
+            return self._refuse(e, self.gradation, old, f"Gradation: {g!r} is not offered")
+        if old == g:
+            return
+        changes: dict[str, Any] = {"particles.gradation": g}
+        frame = self.session.last_frame
+        if g == "fuller" and sc.get("specimen.width") == "auto" and frame is not None:
+            changes["specimen.width"] = round(frame.spec.packing.width, 2)
+        if g == "paper1987" and self._width0 == "auto":
+            changes["specimen.width"] = "auto"
+        if self._apply(e, changes, self.gradation, old):
+            for key in FULLER_KEYS:
+                self.inputs[key].disabled = g != "fuller" or self.viewer.view_only
 
-    def _bind(self, handle, key: str, cast: Callable[[Any], Any]) -> None:
+    def _bind(self, handle, key: str, lo: float, hi: float) -> None:
         @handle.on_update
         def _(e: viser.GuiEvent) -> None:
-            self._apply(e, {key: cast(handle.value)}, handle)
+            old = self.session.scene.get(key)
+            if handle.disabled:
+                return show_value(handle, min(hi, max(lo, old)))
+            val = self._number(e, handle, lo, hi, min(hi, max(lo, old)))
+            if val is not None:
+                self._apply(e, {key: val}, handle, min(hi, max(lo, old)))
 
-    def _apply(self, e: viser.GuiEvent, changes: dict[str, Any], handle) -> bool:
-        """Ask for the changed scene; if invalid, tell that browser and put ``handle`` back."""
+    def _apply(self, e: viser.GuiEvent, changes: dict[str, Any], handle, back: Any) -> bool:
+        """Ask for the changed scene; if the scene refuses it, tell that browser (only) and put
+        ``handle`` back."""
         try:
-            self.sim.update_scene(**changes)
+            self.session.update_scene(**changes)
             return True
         except RigidintError as exc:
-            self.sim.note_error(str(exc))
-            if e.client is not None:
-                e.client.add_notification(
-                    "Not applied", str(exc), auto_close_seconds=6, color="red"
-                )
-            handle.value = self.sim.scene.get(next(iter(changes)))
+            self._refuse(e, handle, back, str(exc))
             return False
 
     def _send(self, make: Callable[[Frame], tuple[str, bytes]]):
         def cb(e: viser.GuiEvent) -> None:
-            frame = self.sim.last_frame
+            frame = self.session.last_frame
             if e.client is None or frame is None:
                 return
             name, data = make(frame)
@@ -339,47 +393,64 @@ class Panel:
 
     # -- from the worker ---------------------------------------------------------------------
     def update(self, frame: Frame) -> None:
-        live = self.sim.info()
-        info = dict(frame.info, running=live.get("running", False))
-        error = live.get("error", "")
-        if live.get("reverts", 0) != self._last.get("reverts", 0):
-            self._last["reverts"] = live["reverts"]
-            self.sync_inputs()
-        text = status_markdown(info, error)
+        v = self.viewer
+        u = v.units
+        live = self.session.info()
+        info = dict(frame.info, cracked_now=len(frame.cracked_now))
+        text = status_markdown(info, u, live.get("error", ""))
         if text != self._last.get("status"):
             self.status.content = text
             self._last["status"] = text
+        self.sync_inputs(frame)
         n = len(frame.history)
         if self.event.max != max(n, 1):
             self.event.max = max(n, 1)
-        # a frame drawn while a browser moves the slider must not move it back (the browser
+        # a frame drawn while this browser moves the slider must not move it back (the browser
         # would send that value as its own)
         touched = time.monotonic() - self._event_touched < EVENT_HOLD_S
         if self.event.value != frame.shown and not touched:
-            self.event.value = frame.shown
-        key = (frame.generation, n, frame.shown)
+            show_value(self.event, frame.shown)
+        self._last["shown"] = frame.shown
+        key = (frame.generation, n, frame.shown, u.name, len(frame.ghosts), id(frame.ghosts[-1:]))
         if key != self._last.get("plots"):
             self._last["plots"] = key
-            P = curve_data(frame)
-            E = energy_data(frame)
-            for plot, data, name in ((self.plot_P, P, "P"), (self.plot_E, E, "E")):
-                top = nice_ceiling(1.05 * max(float(np.nanmax(d)) for d in data[1:]))
-                if self._last.get(name) != top:
-                    self._last[name] = top
-                    plot.scales = _scales(top)
+            gkey = tuple(g.label for g in frame.ghosts) + (u.name,)
+            if gkey != self._last.get("ghosts"):
+                self._last["ghosts"] = gkey
+                self.plot_P.series = plots.p_series(u, frame.ghosts)
+                self.plot_E.series = plots.e_series(u, frame.ghosts)
+            for plot, (data, xmax, ymax), name in (
+                (self.plot_P, plots.curve_data(frame, u), "P"),
+                (self.plot_E, plots.energy_data(frame, u), "E"),
+            ):
+                if self._last.get(name) != (xmax, ymax):
+                    self._last[name] = (xmax, ymax)
+                    plot.scales = plots.scales(xmax, ymax)
                 plot.data = data
+        sel = v.describe(frame)
+        if sel != self._last.get("selection"):
+            self._last["selection"] = sel
+            self.selection.content = sel
 
-    def sync_inputs(self) -> None:
-        """Put the scene inputs back to the scene asked for (after a build that failed)."""
-        sc = self.sim.scene
-        for handle, k in (
-            (self.beta, "interfaces.beta"),
-            (self.notch, "notch.depth"),
-            (self.seed, "particles.seed"),
-            (self.gradation, "particles.gradation"),
-            (self.d_max, "particles.d_max"),
-            (self.d_min, "particles.d_min"),
-            (self.q, "particles.q"),
-        ):
-            if handle.value != sc.get(k):
-                handle.value = sc.get(k)  # its callback sees no change: nothing rebuilds
+    def sync_inputs(self, frame: Frame) -> None:
+        """The inputs show the scene this session runs (or is about to build)."""
+        sc = self.session.scene
+        key = id(sc)
+        if key == self._last.get("scene"):
+            return
+        self._last["scene"] = key
+        for k, h in self.inputs.items():
+            val = min(h.max, max(h.min, sc.get(k)))
+            if h.value != val:
+                show_value(h, val)
+        if self.gradation.value != sc.get("particles.gradation"):
+            show_value(self.gradation, sc.get("particles.gradation"))
+        if self.seed.value != str(sc.get("particles.seed")):
+            show_value(self.seed, str(sc.get("particles.seed")))
+        fuller = sc.get("particles.gradation") == "fuller"
+        for k in FULLER_KEYS:
+            want = not fuller or self.viewer.view_only
+            if self.inputs[k].disabled != want:
+                self.inputs[k].disabled = want
+        if self.speed.value != int(self.session.speed):
+            show_value(self.speed, int(self.session.speed))

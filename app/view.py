@@ -1,12 +1,15 @@
-"""The top-down 2D view in viser: one node per layer, only changed layers are sent.
+"""The top-down 2D view of one browser (or of the server, in tests): one node per layer, only
+changed layers are sent.
 
-Layers (z from the bottom up): particle cells (one trimesh with vertex colors: carrying,
-supported/loaded, left), the three force bands, the wavy cracks, the specimen frame (outline,
-support and loaded regions, notch).
+Layers (z from the bottom up): a background plate (it catches clicks between cells), the
+particle cells (one trimesh with vertex colors: carrying, supported/loaded, left), the three
+force bands, the wavy cracks, the interfaces that crack at the shown event and the selection,
+the specimen frame (outline, support and loaded regions, notch).
 
 The browser rebuilds a line node's whole geometry on every update. Cracks only accumulate while
 a run goes on, so they are kept in chunks: full chunks stay as they are, only the newest (small)
-chunk is sent each frame.
+chunk is sent each frame. ``drawn`` mirrors what the browser's nodes hold (interface ids per
+layer), so tests compare it with the engine's state at the shown event.
 """
 
 from __future__ import annotations
@@ -14,11 +17,15 @@ from __future__ import annotations
 import json
 import math
 import struct
+from collections.abc import Callable
 
 import numpy as np
 import trimesh
 import viser
 
+from rigidint.model.cells import chord_ends, particle_cells
+
+from .inspect import Pick
 from .layers import (
     BAND_WIDTH,
     COLORS,
@@ -27,11 +34,14 @@ from .layers import (
     frame_segments,
     lift,
 )
-from .simulation import Frame
+from .session import Frame
 
-Z_BANDS, Z_CRACKS, Z_FRAME = 0.02, 0.03, 0.04
+Z_PLATE, Z_BANDS, Z_CRACKS, Z_NOW, Z_SEL, Z_FRAME = -0.02, 0.02, 0.03, 0.035, 0.038, 0.04
 CRACK_CHUNK = 24  # cracks per frozen chunk node
 _EMPTY = np.zeros((1, 2, 3), np.float32)  # a degenerate stand-in for an empty layer
+PLATE_RGBA = (120, 120, 120, 255)  # linear: the gaps between cells read as cell outlines
+FIT_MARGIN = 1.06  # the fitted camera shows this much more than the specimen
+CAMERA_DISTANCE = 200.0  # in: looking straight down from far away (no orthographic camera)
 
 
 def _rgb(name: str) -> np.ndarray:
@@ -40,20 +50,30 @@ def _rgb(name: str) -> np.ndarray:
     return np.array(COLORS[name], np.uint8)
 
 
-class View:
-    """Scene nodes of the explorer; ``update(frame)`` is called by the solver worker."""
+def fit_fov(W: float, H: float, aspect: float) -> float:
+    """Vertical field of view (rad) at CAMERA_DISTANCE that shows W x H whole at ``aspect``."""
+    half = 0.5 * FIT_MARGIN * max(H, W / max(aspect, 1e-6))
+    return 2 * math.atan(half / CAMERA_DISTANCE)
 
-    def __init__(self, server: viser.ViserServer):
-        self.server = server
-        sc = server.scene
-        sc.set_up_direction("+y")
-        sc.world_axes.visible = False
-        sc.configure_environment_map(hdri=None)
-        sc.configure_default_lights(enabled=True, cast_shadow=False)
-        self._cells_key: tuple | None = None
+
+class View:
+    """Scene nodes of one viewer; ``update(frame, selection)`` is called by the session worker.
+
+    ``target`` is a ``viser.ClientHandle`` (one browser) or the ``ViserServer`` (every browser,
+    for tests). ``on_click(x, y)`` gets clicks on the specimen, in its coordinates (in).
+    """
+
+    def __init__(self, target, on_click: Callable[[float, float], None] | None = None):
+        self.target = target
+        sc = target.scene
+        self._on_click = on_click
         self._frame_key: tuple | None = None
+        self._cells_key: tuple | None = None
         self._lines_key: list[bytes | None] = [None] * 3  # per force band
+        self._size: tuple[float, float] | None = None
+        self._aspect: float | None = None
         self.cells: viser.GlbHandle | None = None
+        self.plate: viser.GlbHandle | None = None
         self.bands = [
             sc.add_line_segments(
                 f"/bands/{k}",
@@ -73,20 +93,47 @@ class View:
             thickness_units="screen",
             visible=False,
         )
+        self.now = sc.add_line_segments(
+            "/highlight/now",
+            _EMPTY,
+            np.array(COLORS["now"], np.uint8),
+            thickness=7.0,
+            thickness_units="screen",
+            visible=False,
+        )
+        self.selection = sc.add_line_segments(
+            "/highlight/selection",
+            _EMPTY,
+            np.array(COLORS["selection"], np.uint8),
+            thickness=4.0,
+            thickness_units="screen",
+            visible=False,
+        )
         self._chunks: list = []  # frozen crack chunk nodes
         self._frozen = np.zeros(0, np.int64)  # interface ids drawn by the frozen chunks
-        self._tail = np.zeros(0, np.int64)
+        self._tail: np.ndarray | None = None  # None: the tail node's content is unknown
         self._crack_spec: object | None = None
+        self._now_key: tuple | None = None
+        self._sel_key: tuple | None = None
         self.sent = {"cells": 0, "lines": 0, "frame": 0}  # layer updates sent (for tests)
+        #: what the browser's nodes hold: interface ids per layer, the cell classes, the event
+        self.drawn: dict[str, object] = {}
 
-    def update(self, frame: Frame) -> None:
-        with self.server.atomic():
+    def update(self, frame: Frame, selection: Pick | None = None) -> None:
+        with self.target.atomic():
             self._update_frame(frame)
             self._update_cells(frame)
-            for k, seg in enumerate(frame.lines.bands):
-                self._update_lines(k, self.bands[k], seg, Z_BANDS)
+            for k, (ids, seg) in enumerate(
+                zip(frame.lines.band_ids, frame.lines.bands, strict=True)
+            ):
+                self._update_lines(k, self.bands[k], ids, seg, Z_BANDS)
             self._update_cracks(frame)
+            self._update_now(frame)
+            self._update_selection(frame, selection)
+        self.drawn["event"] = frame.shown
+        self.drawn["generation"] = frame.generation
 
+    # -- the frame and the camera --------------------------------------------------------------
     def _update_frame(self, frame: Frame) -> None:
         spec = frame.spec
         p = spec.packing
@@ -94,43 +141,97 @@ class View:
         if key == self._frame_key:
             return
         self._frame_key = key
-        sc = self.server.scene
+        sc = self.target.scene
         fs = frame_segments(spec)
-        sc.add_line_segments(
-            "/frame/outline",
-            lift(fs["outline"], Z_FRAME),
-            np.array((150, 150, 150), np.uint8),
-            thickness=1.0,
-            thickness_units="screen",
+        self.frame_nodes = []
+        self.frame_nodes.append(
+            sc.add_line_segments(
+                "/frame/outline",
+                lift(fs["outline"], Z_FRAME),
+                np.array((150, 150, 150), np.uint8),
+                thickness=1.0,
+                thickness_units="screen",
+            )
         )
         for name in ("support", "load", "notch"):
             seg = fs[name]
-            sc.add_line_segments(
-                f"/frame/{name}",
-                lift(seg, Z_FRAME) if len(seg) else _EMPTY,
-                _rgb(name),
-                thickness=5.0,
-                thickness_units="screen",
-                visible=bool(len(seg)),
+            self.frame_nodes.append(
+                sc.add_line_segments(
+                    f"/frame/{name}",
+                    lift(seg, Z_FRAME) if len(seg) else _EMPTY,
+                    _rgb(name),
+                    thickness=5.0,
+                    thickness_units="screen",
+                    visible=bool(len(seg)),
+                )
             )
+        W, H = p.width, p.height
+        plate_mesh = trimesh.Trimesh(
+            vertices=[[0, 0, Z_PLATE], [W, 0, Z_PLATE], [W, H, Z_PLATE], [0, H, Z_PLATE]],
+            faces=[[0, 1, 2], [0, 2, 3]],
+            vertex_colors=[PLATE_RGBA] * 4,
+            process=False,
+        )
+        plate = sc.add_glb("/plate", unlit_glb(plate_mesh), cast_shadow=False, receive_shadow=False)
+        self._clickable(plate)
+        self.plate = plate
         self.sent["frame"] += 1
-        self.fit_camera(p.width, p.height)
+        new_size = (W, H)
+        if new_size != self._size:
+            self._size = new_size
+            self.fit_camera()
 
-    def fit_camera(self, W: float, H: float) -> None:
-        """Look straight down at the specimen from far away (no orthographic camera in viser).
+    def fit_camera(self) -> None:
+        """Look straight down at the whole specimen, fitted to this browser's window (its
+        aspect); for the server target: the camera of browsers that connect later."""
+        if self._size is None:
+            return
+        W, H = self._size
+        target = self.target
+        if isinstance(target, viser.ViserServer):
+            cam = target.initial_camera
+            cam.position = (W / 2, H / 2, CAMERA_DISTANCE)
+            cam.look_at = (W / 2, H / 2, 0.0)
+            cam.up = (0.0, 1.0, 0.0)
+            cam.fov = fit_fov(W, H, 1.0)
+            cam.far = 2 * CAMERA_DISTANCE
+            return
+        cam = target.camera
+        try:
+            aspect = cam.aspect
+        except AssertionError:  # the browser has not sent its camera yet: fit when it does
+            return
+        self._aspect = aspect
+        with target.atomic():
+            cam.up_direction = (0.0, 1.0, 0.0)
+            cam.position = (W / 2, H / 2, CAMERA_DISTANCE)
+            cam.look_at = (W / 2, H / 2, 0.0)
+            cam.fov = fit_fov(W, H, aspect)
+            cam.far = 2 * CAMERA_DISTANCE
 
-        Sets the camera of new browsers and of "Reset view"; a connected browser keeps its own
-        zoom and pan.
-        """
-        cam = self.server.initial_camera
-        dist = 200.0
-        half = 0.56 * max(W, H)
-        cam.position = (W / 2, H / 2, dist)
-        cam.look_at = (W / 2, H / 2, 0.0)
-        cam.up = (0.0, 1.0, 0.0)
-        cam.fov = 2 * math.atan(half / dist)
-        cam.far = 2 * dist
+    def on_camera(self) -> None:
+        """The browser's camera changed: fit again when its window changed shape (or on the
+        first camera message)."""
+        try:
+            aspect = self.target.camera.aspect
+        except AssertionError:
+            return
+        if self._aspect is None or abs(aspect - self._aspect) > 1e-3 * self._aspect:
+            self.fit_camera()
 
+    def _clickable(self, handle) -> None:
+        if self._on_click is None:
+            return
+
+        @handle.on_click
+        def _(e) -> None:
+            from .inspect import ray_to_plane
+
+            xy = ray_to_plane(e.ray_origin, e.ray_direction)
+            if xy is not None and self._on_click is not None:
+                self._on_click(*xy)
+
+    # -- layers --------------------------------------------------------------------------------
     def _update_cells(self, frame: Frame) -> None:
         classes = frame.classes
         key = (frame.cells, hash(tuple(classes)))  # (the cells object itself: ids get reused)
@@ -146,9 +247,11 @@ class View:
             vertex_colors=cell_vertex_colors(cells, classes),
             process=False,
         )
-        self.cells = self.server.scene.add_glb(
+        self.cells = self.target.scene.add_glb(
             "/cells", unlit_glb(mesh), cast_shadow=False, receive_shadow=False
         )
+        self._clickable(self.cells)
+        self.drawn["classes"] = np.array(classes)
         self.sent["cells"] += 1
 
     def _update_cracks(self, frame: Frame) -> None:
@@ -158,12 +261,11 @@ class View:
             for h in self._chunks:  # another specimen, or back in time: start over
                 h.remove()
             self._chunks, self._frozen, self._crack_spec = [], np.zeros(0, np.int64), spec
-            self._tail = np.zeros(0, np.int64)
         tail = np.setdiff1d(ids, self._frozen)
         while len(tail) >= CRACK_CHUNK:
             part, tail = tail[:CRACK_CHUNK], tail[CRACK_CHUNK:]
             self._chunks.append(
-                self.server.scene.add_line_segments(
+                self.target.scene.add_line_segments(
                     f"/cracks/chunk{len(self._chunks)}",
                     lift(crack_segments(spec, part), Z_CRACKS),
                     _rgb("crack"),
@@ -173,21 +275,56 @@ class View:
             )
             self._frozen = np.union1d(self._frozen, part)
             self.sent["lines"] += 1
-        if not np.array_equal(tail, self._tail):
+        # the tail node holds what was last sent to it: compare with that, never with a guess
+        # (an empty tail after a reset must still clear the node)
+        if self._tail is None or not np.array_equal(tail, self._tail):
             self._tail = tail
             self.cracks.points = lift(crack_segments(spec, tail), Z_CRACKS) if len(tail) else _EMPTY
             self.cracks.visible = bool(len(tail))
             self.sent["lines"] += 1
+        self.drawn["cracks"] = np.union1d(self._frozen, self._tail)
 
-    def _update_lines(self, k: int, handle, seg: np.ndarray, z: float) -> None:
+    def _update_lines(self, k: int, handle, ids: np.ndarray, seg: np.ndarray, z: float) -> None:
         pts = lift(seg, z) if len(seg) else _EMPTY
         key = pts.tobytes() if len(seg) else b""
+        self.drawn[f"band{k}"] = np.asarray(ids)
         if key == self._lines_key[k]:
             return
         self._lines_key[k] = key
         handle.points = pts
         handle.visible = bool(len(seg))
         self.sent["lines"] += 1
+
+    def _update_now(self, frame: Frame) -> None:
+        ids = frame.cracked_now
+        key = (id(frame.spec), tuple(ids.tolist()))
+        self.drawn["now"] = ids
+        if key == self._now_key:
+            return
+        self._now_key = key
+        if len(ids):
+            self.now.points = lift(chord_ends(frame.spec, ids), Z_NOW)
+        self.now.visible = bool(len(ids))
+
+    def _update_selection(self, frame: Frame, sel: Pick | None) -> None:
+        key = (id(frame.spec), sel)
+        if key == self._sel_key:
+            return
+        self._sel_key = key
+        spec = frame.spec
+        if sel is None:
+            self.selection.visible = False
+            return
+        if sel.kind == "interface":
+            seg = chord_ends(spec, np.array([sel.id]))
+        else:
+            poly = particle_cells(spec, np.array([sel.id]))[0]
+            if len(poly) < 3:  # clipped away: a square around the centre
+                c, r = spec.packing.x[sel.id], spec.packing.r[sel.id]
+                poly = c + r * np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], float)
+            seg = np.stack([poly, np.roll(poly, -1, axis=0)], axis=1)
+        self.selection.points = lift(seg, Z_SEL)
+        self.selection.visible = True
 
 
 def unlit_glb(mesh: trimesh.Trimesh) -> bytes:

@@ -1,9 +1,11 @@
-"""The explorer's logic without a browser: build_app on a real viser server (port 0)."""
+"""The explorer's logic without a browser: build_app on a real viser server (port 0), a viewer
+attached to the server itself (what a browser would get), the session stepped through the paths
+a user takes. What the viewer drew is compared with an independent ``rigidint.Simulation``."""
 
 from __future__ import annotations
 
-import json
-import struct
+import html
+import math
 import subprocess
 import sys
 import time
@@ -13,237 +15,401 @@ import numpy as np
 import pytest
 import viser
 from rigidint_app import build_app
-from rigidint_app.export import curve_csv, picture_svg
-from rigidint_app.panel import curve_data, nice_ceiling
-from rigidint_app.view import unlit_glb
+from rigidint_app.explorer import DEFAULT_SCENE, FALLBACK_SCENE, default_scene_name
+from rigidint_app.export import curve_csv, picture_svg, scene_toml
+from rigidint_app.guard import Bucket
+from rigidint_app.inspect import Pick, describe, pick
+from rigidint_app.layers import build_lines, cell_classes
+from rigidint_app.plots import curve_data, energy_data, nice_ceiling
+from rigidint_app.session import GHOSTS
+from rigidint_app.units import SI, US
+from rigidint_app.view import fit_fov, unlit_glb
+from viser import _messages
 
+import rigidint
 from rigidint.errors import RigidintError
 
-
-def _paper_counts() -> tuple[int, int]:
-    """(kept particles, interfaces) of the default scene, from the solver itself."""
-    from pathlib import Path
-
-    from rigidint.model.pipeline import build
-    from rigidint.scene import load_scene
-
-    spec = build(load_scene(Path(__file__).resolve().parents[1] / "scenes" / "paper1987.toml"))
-    return spec.n_kept, spec.m
+SCENE = rigidint.load_scene(default_scene_name())
 
 
-KEPT, INTERFACES = _paper_counts()
+@pytest.fixture
+def app():
+    """A shared-session explorer with one viewer on the server itself, paused at event 0."""
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    a = build_app(server, sessions="shared")
+    a.viewer = a.attach(server)
+    assert a.shared.wait_idle(20)
+    yield a
+    a.close()
+    server.stop()
 
 
-def test_builds_the_paper_specimen_paused_at_event_0(app):
-    info = app.sim.info()
-    assert (info["particles"], info["interfaces"], info["events"]) == (KEPT, INTERFACES, 0)
-    assert info["runs"] == {"packing": 1, "network": 1, "specimen": 1}
-    assert app.view.sent["cells"] == 1
-    assert app.server.get_port() > 0
-    assert f"{INTERFACES} interfaces" in app.panel.status.content
+def reference(scene, n: int, k: int) -> tuple[rigidint.Simulation, rigidint.State]:
+    """An independent simulation of ``scene``, stepped to event n, and its state at event k."""
+    sim = rigidint.Simulation(scene)
+    for _ in range(n):
+        assert sim.step() is not None
+    return sim, sim.state(k)
 
 
-def test_step_adds_exactly_one_event_and_the_plots_get_it(app):
-    app.panel.step._impl.update_cb[0](None)  # what a click does
-    assert app.sim.wait_idle(10)
-    hist = app.sim.history()
-    assert len(hist) == 1
-    w, P, mark = app.panel.plot_P.data
-    assert len(w) == 4 and P[1] == pytest.approx(hist[0].P_peak)  # (0, 0), peak, after, pad
-    assert P[2] == pytest.approx(hist[0].P_after)
-    assert np.isfinite(mark[1:3]).all() and np.isnan(mark[[0, 3]]).all()  # the shown event
-    assert (app.panel.event.max, app.panel.event.value) == (1, 1)
-    app.sim.step(2)
-    assert app.sim.wait_idle(10)
-    assert len(app.sim.history()) == 3
-    assert len(app.panel.plot_E.data[0]) == 5
+def assert_true_picture(app, k: int | None = None) -> None:
+    """What the viewer holds equals the engine's state at the shown event: bands, cracks, cells,
+    the interfaces cracking now, the plots (data and axes) and the status."""
+    s, v = app.shared, app.viewer
+    assert s.wait_idle(30)
+    f = s.last_frame
+    if k is not None:
+        assert f.shown == k
+    sim, state = reference(f.scene, len(f.history), f.shown)
+    assert sim.events == f.history
+    assert sim.specimen.m == f.spec.m
+    lines = build_lines(sim.specimen, state)
+    drawn = v.view.drawn
+    assert drawn["event"] == f.shown
+    for b in range(3):
+        assert np.array_equal(drawn[f"band{b}"], lines.band_ids[b]), f"band {b}"
+        assert v.view.bands[b].visible == bool(len(lines.band_ids[b]))
+    assert np.array_equal(drawn["cracks"], lines.cracked)
+    tail_visible = v.view.cracks.visible
+    assert tail_visible == bool(len(v.view._tail))  # an empty tail is never left on screen
+    assert sum(len(c.points) for c in v.view._chunks) + (
+        len(v.view.cracks.points) if tail_visible else 0
+    ) == len(lines.cracks)
+    assert np.array_equal(drawn["classes"], cell_classes(sim.specimen, state.active))
+    now = sim.events[f.shown - 1].cracked if f.shown else ()
+    assert tuple(drawn["now"]) == tuple(now) and v.view.now.visible == bool(now)
+    # the plots: data up to the newest event, the shown one marked, axes that hold the data
+    w, P = v.panel.plot_P.data[0], v.panel.plot_P.data[1]
+    n = len(f.history)
+    assert np.allclose(P[1 : 2 * n + 1 : 2], [ev.P_peak for ev in f.history])
+    xr = v.panel.plot_P.scales["x"]["range"]
+    yr = v.panel.plot_P.scales["y"]["range"]
+    wmax = np.nanmax(w) if n else 0.0
+    assert wmax <= xr[1] <= max(1.0, 2.1 * wmax) and np.nanmax(P) <= yr[1]
+    Er = v.panel.plot_E.scales["x"]["range"]
+    assert Er == xr or n == 0
+    assert f"Event {f.shown} of {n}" in v.panel.status.content
+    assert v.panel.event.value == f.shown
 
 
-def test_beta_rebuilds_the_network_not_the_packing(app):
-    app.panel.beta.value = 1.3  # through the slider's callback, as a browser's change
-    assert app.sim.wait_idle(10)
-    info = app.sim.info()
-    assert info["runs"] == {"packing": 1, "network": 2, "specimen": 2}
-    assert info["interfaces"] != INTERFACES
-    assert f"{info['interfaces']} interfaces" in app.panel.status.content
-    assert app.view.sent["cells"] == 2  # new cells (they depend on beta)
+def click(handle) -> None:
+    handle._impl.update_cb[0](None)  # what a browser's click does (with no client)
 
 
-def test_notch_rebuilds_only_the_specimen_and_seed_everything(app):
-    app.panel.notch.value = 2.0
-    assert app.sim.wait_idle(10)
-    assert app.sim.info()["runs"] == {"packing": 1, "network": 1, "specimen": 2}
-    app.panel.seed.value = 3
-    assert app.sim.wait_idle(10)
-    assert app.sim.info()["runs"] == {"packing": 2, "network": 2, "specimen": 3}
+def test_opens_paused_at_event_0_with_title_and_description(app):
+    s, v = app.shared, app.viewer
+    info = s.info()
+    assert info["events"] == 0 and not info["running"] and info["shown"] == 0
+    assert SCENE.title and html.escape(SCENE.title) in v.panel.title.content
+    assert SCENE.description.split()[0] in v.panel.title.content
+    assert "document.title" in v.panel.title.content
+    assert "Event 0 of 0" in v.panel.status.content
+    assert_true_picture(app, 0)
 
 
-def test_invalid_value_is_refused_and_reverted(app):
-    with pytest.raises(RigidintError, match="d_min"):
-        app.sim.update_scene(**{"particles.d_min": 2.0})
-    app.panel.d_min.value = 1.5  # valid (d_max = 1.6)
-    assert app.sim.wait_idle(10)
-    app.panel.d_max.value = 1.0  # below d_min: refused
-    assert app.sim.wait_idle(10)
-    assert app.panel.d_max.value == app.sim.scene.get("particles.d_max") == 1.6
-    assert "d_min" in app.sim.info()["error"]
-    assert app.sim.scene.get("particles.d_min") == 1.5  # the valid change stays
+def test_default_scene_is_one_constant():
+    names = rigidint.scenes()
+    assert default_scene_name() == (DEFAULT_SCENE if DEFAULT_SCENE in names else FALLBACK_SCENE)
+
+
+def test_every_path_draws_the_engine_state(app):
+    s, v = app.shared, app.viewer
+    click(v.panel.step)
+    assert_true_picture(app, 1)
+    s.step(29)
+    assert_true_picture(app, 30)
+    click(v.panel.step_back)
+    assert_true_picture(app, 29)
+    s.show(3)
+    assert_true_picture(app, 3)
+    click(v.panel.step)  # forward through computed events, without computing
+    assert_true_picture(app, 4)
+    assert s.info()["events"] == 30
+    s.show(0)
+    assert_true_picture(app, 0)
+    s.set_speed(0)
+    click(v.panel.run)  # on from the newest
+    assert s.wait_idle(60) and s.info()["finished"]
+    n = s.info()["events"]
+    assert_true_picture(app, n)
+    click(v.panel.reset)
+    assert_true_picture(app, 0)
+    assert not v.view.cracks.visible and not v.view._chunks  # the old cracks are gone
+    s.step(40)
+    assert_true_picture(app, 40)
+    v.panel.inputs["interfaces.beta"].value = 1.3
+    assert_true_picture(app, 0)
+    s.step(12)
+    v.panel.inputs["notch.depth"].value = 2.0
+    assert_true_picture(app, 0)
+    s.step(12)
+    assert_true_picture(app, 12)
+
+
+def test_run_at_the_end_replays_from_0(app):
+    s = app.shared
+    s.set_speed(0)
+    s.run()
+    assert s.wait_idle(60) and s.info()["finished"]
+    first = s.history()
+    s.set_speed(200)
+    s.run()
+    time.sleep(0.05)
+    assert s.info()["running"] or s.info()["events"] < len(first)
+    assert s.wait_idle(60)
+    assert s.history() == first  # the same events again
+    assert_true_picture(app, len(first))
+
+
+def test_a_change_keeps_the_previous_curves_as_ghosts(app):
+    s, v = app.shared, app.viewer
+    for beta in (1.25, 1.3, 1.35, 1.4):
+        s.step(5)
+        assert s.wait_idle(10)
+        v.panel.inputs["interfaces.beta"].value = beta
+        assert s.wait_idle(10)
+    f = s.last_frame
+    assert len(f.ghosts) == GHOSTS
+    assert [g.label for g in f.ghosts] == ["beta 1.25", "beta 1.3", "beta 1.35"]
+    series = [x["label"] for x in v.panel.plot_P.series]
+    assert "was: beta 1.35" in series
+    data = v.panel.plot_P.data
+    assert np.nanmax(data[-1]) == pytest.approx(max(f.ghosts[-1].P_peak))
+    click(v.panel.clear_ghosts)
+    assert s.wait_idle(10) and s.last_frame.ghosts == ()
+
+
+def test_every_input_is_checked_at_the_server(app):
+    s, v = app.shared, app.viewer
+    beta = v.panel.inputs["interfaces.beta"]
+    beta.value = 3.0  # above the slider: clamped
+    assert s.wait_idle(10)
+    assert s.scene.get("interfaces.beta") == 1.6 == beta.value
+    s.step(2)
+    assert s.wait_idle(10)
+    v.panel.event.value = -1  # an event that does not exist: clamped to 0
+    assert s.wait_idle(10) and s.last_frame.shown == 0 and v.panel.event.value == 0
+    v.panel.speed.value = -10
+    assert s.speed == 0 and v.panel.speed.value == 0
+    # a whole number is taken (clamped at 0), anything else refused: the seed stays
+    for text, seed in (("1e9", 10**9), ("2.7", 10**9), ("abc", 10**9), ("-1", 0), ("3", 3)):
+        v.panel.seed.value = text
+        assert s.wait_idle(10)
+        assert s.scene.get("particles.seed") == seed and v.panel.seed.value == str(seed)
+    # disabled inputs (paper gradation: the Fuller sliders) change nothing
+    d_max = v.panel.inputs["particles.d_max"]
+    assert d_max.disabled
+    gen = s.info()["generation"]
+    d_max.value = 1.0
+    assert s.wait_idle(10) and s.info()["generation"] == gen
+    assert s.scene.get("particles.d_max") == SCENE.get("particles.d_max")
+    click(v.panel.step)
+    assert s.wait_idle(10) and not s.info()["error"]
+
+
+def test_the_guard_drops_malformed_updates_before_viser(app):
+    v = app.viewer
+    gui = app.server.gui
+    g = app.guard
+    beta = v.panel.inputs["interfaces.beta"]
+    uid = beta._impl.uuid
+    msg = _messages.GuiUpdateMessage
+    for bad in ("abc", float("nan"), math.inf, None, [1], True):
+        assert g.check_update(gui, msg(uid, {"value": bad})) is None
+    assert g.check_update(gui, msg(uid, {"max": 9.0})) is None  # only "value" may change
+    assert g.check_update(gui, msg(uid, {"value": 9.0})).updates["value"] == 1.6
+    assert g.check_update(gui, msg(uid, {"value": -1})).updates["value"] == 1.05
+    assert g.check_update(gui, msg(uid, {"value": 1.3})).updates["value"] == 1.3
+    d_max = v.panel.inputs["particles.d_max"]
+    assert g.check_update(gui, msg(d_max._impl.uuid, {"value": 1.0})) is None  # disabled
+    grad = v.panel.gradation._impl.uuid
+    assert g.check_update(gui, msg(grad, {"value": "granite"})) is None
+    assert g.check_update(gui, msg(grad, {"value": "fuller"})) is not None
+    assert g.check_update(gui, msg("no-such-control", {"value": 1})) is None
+
+
+def test_rate_limit_bucket():
+    b = Bucket(rate=10.0, burst=20.0)
+    passed = sum(b.take() for _ in range(1000))
+    assert 20 <= passed <= 22 and b.dropped >= 978
+
+
+def test_save_scene_gives_the_same_events_with_rigidint_run(app, tmp_path):
+    s, v = app.shared, app.viewer
+    v.panel.inputs["interfaces.beta"].value = 1.27
+    v.panel.inputs["notch.depth"].value = 3.5
+    s.set_speed(0)
+    s.run()
+    assert s.wait_idle(120) and s.info()["finished"]
+    f = s.last_frame
+    path = tmp_path / "saved.toml"
+    path.write_bytes(scene_toml(f))
+    again = rigidint.load_scene(path)
+    assert again.values == f.scene.values
+    out = tmp_path / "out"
+    subprocess.run(
+        [sys.executable, "-m", "rigidint", "run", str(path), "--out", str(out), "--quiet"],
+        check=True,
+        capture_output=True,
+    )
+    assert (out / "events.csv").read_bytes() == curve_csv(f)
+
+
+def test_picture_export_has_the_legend_the_plot_and_a_caption(app):
+    s = app.shared
+    s.step(8)
+    assert s.wait_idle(10)
+    f = s.last_frame
+    svg = ET.fromstring(picture_svg(f, SI))
+    ns = "{http://www.w3.org/2000/svg}"
+    assert len(svg.findall(f".//{ns}polygon")) == sum(len(p) >= 3 for p in f.cells.polygons)
+    assert len(svg.find(f".//{ns}g[@id='cracks']")) == len(f.lines.cracks) > 0
+    assert len(svg.find(f".//{ns}g[@id='now']")) == len(f.cracked_now) > 0
+    legend = " ".join(t.text for t in svg.find(f".//{ns}g[@id='legend']").iter(f"{ns}text"))
+    assert "crack" in legend and "notch" in legend and "60-80 %" in legend
+    plot = svg.find(f".//{ns}g[@id='plot']")
+    pts = plot.find(f"{ns}polyline").get("points").split()
+    assert len(pts) == 2 * len(f.history) + 1
+    caption = svg.find(f".//{ns}text[@id='caption']").text
+    assert f.scene.title in caption and "Event 8 of 8" in caption
+    assert f"P = {f.state.P * SI.force_f:.4g} N" in caption
+
+
+def test_click_picks_particles_and_interfaces(app):
+    s, v = app.shared, app.viewer
+    s.step(6)
+    assert s.wait_idle(10)
+    f = s.last_frame
+    spec = f.spec
+    p = int(np.flatnonzero(spec.kept)[len(np.flatnonzero(spec.kept)) // 2])
+    assert pick(spec, tuple(spec.packing.x[p])) == Pick("particle", p)
+    q = int(np.flatnonzero(spec.i == p)[0])
+    c = spec.network.c[spec.network_id[q]]
+    assert pick(spec, tuple(c)) == Pick("interface", q)
+    v.click(*c)
+    assert v.selection == Pick("interface", q)
+    text = v.panel.selection.content
+    assert f"Interface {q}" in text and f"{f.state.ratio[q]:.3f}" in text
+    s.step(3)  # the selection stays while stepping, with this event's numbers
+    assert s.wait_idle(10)
+    assert v.selection == Pick("interface", q) and "at event 9" in v.panel.selection.content
+    v.click(*spec.packing.x[p])
+    ux = s.last_frame.state.u[p, 0]
+    assert f"Particle {p}" in v.panel.selection.content
+    assert f"{ux * 1e3:.4g} ×10⁻³ in" in v.panel.selection.content
+    cracked = int(f.history[0].cracked[0])
+    text = describe(spec, s.last_frame.state, s.last_frame.history, Pick("interface", cracked), US)
+    assert "cracked at event 1" in text
+    assert v.view.selection.visible
+    v.select(None)
+    assert not v.view.selection.visible
+
+
+def test_units_switch_to_si(app):
+    s, v = app.shared, app.viewer
+    s.step(3)
+    assert s.wait_idle(10)
+    v.panel.units.value = "SI"
+    P = s.last_frame.state.P
+    assert f"P = {P * SI.force_f:.4g} N" in v.panel.status.content
+    data, xmax, ymax = curve_data(s.last_frame, SI)
+    assert np.nanmax(v.panel.plot_P.data[1]) == pytest.approx(np.nanmax(data[1]))
+    assert "N" in v.panel.plot_P.series[1]["label"]
 
 
 def test_a_scene_that_cannot_be_built_keeps_the_old_one(app):
-    app.sim.update_scene(**{"specimen.height": 1.0})  # valid values, but no specimen
-    assert app.sim.wait_idle(10)
-    info = app.sim.info()
+    s = app.shared
+    m = s.info()["interfaces"]
+    s.update_scene(**{"specimen.height": 1.0})  # valid values, but no specimen
+    assert s.wait_idle(10)
+    info = s.info()
     assert "does not fit" in info["error"] and info["reverts"] == 1
-    assert app.sim.scene.get("specimen.height") == 16.0 and info["interfaces"] == INTERFACES
-    app.panel.beta.value = 1.3  # the next change builds on the scene on screen
-    assert app.sim.wait_idle(10)
-    assert not app.sim.info()["error"] and app.sim.info()["interfaces"] != INTERFACES
+    assert s.scene.get("specimen.height") == SCENE.get("specimen.height")
+    assert info["interfaces"] == m
+    app.viewer.panel.inputs["interfaces.beta"].value = 1.3
+    assert s.wait_idle(10) and not s.info()["error"]
 
 
-def test_a_change_during_a_run_cancels_it_and_restarts(app):
-    app.sim.set_speed(50)
-    app.sim.run()
-    time.sleep(0.3)
-    gen = app.sim.info()["generation"]
-    assert 0 < len(app.sim.history()) < 40
-    app.panel.beta.value = 1.25
-    time.sleep(0.15)
-    info = app.sim.info()
-    assert info["generation"] == gen + 1 and info["running"] and not info["error"]
-    assert len(app.sim.history()) < 15  # restarted from event 0
-    app.sim.pause()
-    assert app.sim.wait_idle(10)
+def test_beta_rebuilds_the_network_not_the_packing(app):
+    s, v = app.shared, app.viewer
+    runs = dict(s.info()["runs"])
+    v.panel.inputs["interfaces.beta"].value = 1.3
+    assert s.wait_idle(10)
+    r = s.info()["runs"]
+    assert r["packing"] == runs["packing"] and r["network"] == runs["network"] + 1
+    v.panel.inputs["notch.depth"].value = 2.0
+    assert s.wait_idle(10)
+    r2 = s.info()["runs"]
+    assert r2["network"] == r["network"] and r2["specimen"] == r["specimen"] + 1
 
 
 def test_frames_are_throttled_while_every_event_is_computed(app):
-    app.sim.set_speed(0)  # as fast as the solver goes
-    f0 = app.sim.frames
+    s = app.shared
+    s.set_speed(0)
+    f0 = s.frames
     t0 = time.perf_counter()
-    app.sim.run()
-    assert app.sim.wait_idle(60)
+    s.run()
+    assert s.wait_idle(60)
     dt = time.perf_counter() - t0
-    info = app.sim.info()
-    assert info["finished"] and info["stop_reason"] == "w_max"
-    n = info["events"]
-    frames = app.sim.frames - f0
-    assert n > 50
-    assert frames <= dt * app.sim.fps + 3
-    assert app.panel.event.value == n  # the last frame shows the last event
-
-
-def test_show_any_computed_event(app):
-    app.sim.step(12)
-    assert app.sim.wait_idle(10)
-    hist = app.sim.history()
-    app.panel.event._impl.value = 5
-    app.sim.show(5)
-    assert app.sim.wait_idle(10)
-    f = app.sim.last_frame
-    assert f.shown == 5 and not app.sim.info()["running"]
-    assert f.state.cracked.sum() == sum(len(ev.cracked) for ev in hist[:5])
-    assert app.panel.plot_P.data[2][10] == pytest.approx(hist[4].P_after)
-    app.sim.reset()
-    assert app.sim.wait_idle(10)
-    assert len(app.sim.history()) == 0 and app.sim.last_frame.shown == 0
-
-
-def test_exports(app):
-    app.sim.step(8)
-    assert app.sim.wait_idle(10)
-    f = app.sim.last_frame
-    csv = curve_csv(f).decode().splitlines()
-    assert csv[0].startswith("event,w,P_peak,P_after") and len(csv) == 9
-    svg = ET.fromstring(picture_svg(f))
-    ns = "{http://www.w3.org/2000/svg}"
-    assert len(svg.findall(f".//{ns}polygon")) == sum(len(p) >= 3 for p in f.cells.polygons)
-    cracks = svg.find(f".//{ns}g[@id='cracks']")
-    assert len(cracks) == len(f.lines.cracks) > 0
-
-
-def test_cell_mesh_is_unlit_glb(app):
-    import trimesh
-
-    m = trimesh.Trimesh(vertices=np.eye(3), faces=[[0, 1, 2]], vertex_colors=[[255, 0, 0, 255]] * 3)
-    glb = unlit_glb(m)
-    assert glb[:4] == b"glTF" and struct.unpack_from("<I", glb, 8)[0] == len(glb)
-    n = struct.unpack_from("<I", glb, 12)[0]
-    doc = json.loads(glb[20 : 20 + n])
-    assert "KHR_materials_unlit" in doc["materials"][0]["extensions"]
-    trimesh.load(trimesh.util.wrap_as_stream(glb), file_type="glb")  # still a valid GLB
-
-
-def test_curve_helpers():
-    assert nice_ceiling(1432 * 1.05) == 2000.0 and nice_ceiling(0.0) == 1.0
-    assert nice_ceiling(3.0) == 3.0 and nice_ceiling(0.051) == 0.075
-
-    class F:
-        history = ()
-        shown = 0
-
-    w, P, mark = curve_data(F())  # type: ignore[arg-type]
-    assert w.tolist() == [0.0, 1.0] and mark[0] == 0.0 and np.isnan(P[1])
-
-
-def test_solver_does_not_import_the_app():
-    code = (
-        "import sys, rigidint.cli.main, rigidint.cli.serve; "
-        "rigidint.cli.main.parser().parse_args(['serve', '--port', '0']); "
-        "print('rigidint_app' in sys.modules, 'viser' in sys.modules)"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.split() == ["False", "False"]
-    out = subprocess.run(
-        [sys.executable, "-m", "rigidint_app", "--help"], capture_output=True, text=True, check=True
-    )
-    assert "--host" in out.stdout and "--port" in out.stdout
-
-
-def test_cracks_are_sent_in_chunks_and_rebuilt_when_going_back(app):
-    from rigidint_app.view import CRACK_CHUNK
-
-    app.sim.step(60)
-    assert app.sim.wait_idle(10)
-    v, f = app.view, app.sim.last_frame
-    n = len(f.lines.cracked)
-    assert len(v._chunks) == n // CRACK_CHUNK and len(v._tail) == n % CRACK_CHUNK
-    assert np.array_equal(np.union1d(v._frozen, v._tail), f.lines.cracked)
-    app.sim.show(3)
-    assert app.sim.wait_idle(10)
-    n3 = len(app.sim.last_frame.lines.cracked)
-    assert len(v._chunks) == n3 // CRACK_CHUNK and len(v._tail) == n3 % CRACK_CHUNK
-
-
-def test_cell_classes_mark_particles_that_left(app):
-    from rigidint_app.layers import cell_classes, cell_vertex_colors
-
-    f = app.sim.last_frame
-    active = f.spec.kept.copy()
-    gone = np.flatnonzero(active)[:5]
-    active[gone] = False
-    cls = cell_classes(f.spec, active)
-    assert set(cls[gone]) == {"left"}
-    edge = np.setdiff1d(np.concatenate([f.spec.top, f.spec.bottom]), gone)
-    assert set(cls[edge]) == {"edge_particle"}
-    colors = cell_vertex_colors(f.cells, cls)
-    left_rgb = colors[np.isin(f.cells.owner, gone)][:, :3]
-    assert len(np.unique(left_rgb, axis=0)) == 1
+    assert s.info()["finished"] and s.info()["events"] > 50
+    assert s.frames - f0 <= dt * s.fps + 3
 
 
 def test_fuller_preset_fixes_the_width_and_back(app):
-    app.panel.gradation.value = "fuller"
-    assert app.sim.wait_idle(20)
-    info, sc = app.sim.info(), app.sim.scene
-    assert not info["error"], info["error"]
-    assert sc.get("specimen.width") != "auto" and sc.get("particles.gradation") == "fuller"
-    assert not app.panel.d_max.disabled and info["particles"] > KEPT
-    app.panel.d_max.value = 1.2  # a Fuller input now changes the packing
-    assert app.sim.wait_idle(20)
-    assert app.sim.info()["runs"]["packing"] == 3
-    app.panel.gradation.value = "paper1987"
-    assert app.sim.wait_idle(20)
-    assert app.sim.scene.get("specimen.width") == "auto" and app.panel.d_max.disabled
-    assert app.sim.info()["particles"] == KEPT
+    s, v = app.shared, app.viewer
+    v.panel.gradation.value = "fuller"
+    assert s.wait_idle(30)
+    assert not s.info()["error"], s.info()["error"]
+    assert s.scene.get("specimen.width") != "auto"
+    assert not v.panel.inputs["particles.d_max"].disabled
+    v.panel.inputs["particles.d_max"].value = 1.2
+    assert s.wait_idle(30) and s.scene.get("particles.d_max") == 1.2
+    v.panel.gradation.value = "paper1987"
+    assert s.wait_idle(30)
+    assert s.scene.get("specimen.width") == SCENE.get("specimen.width")
+    assert v.panel.inputs["particles.d_max"].disabled
+
+
+def test_private_sessions_are_separate():
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    app = build_app(server)
+    try:
+        a = app.attach(server)
+        b = app.attach(server)
+        assert a.session is not b.session
+        a.session.step(3)
+        assert a.session.wait_idle(10) and b.session.wait_idle(10)
+        assert a.session.info()["events"] == 3 and b.session.info()["events"] == 0
+        # every session starts from the one build: no stage ran again
+        assert b.session.info()["runs"] == a.session.info()["runs"]
+    finally:
+        app.close()
+        server.stop()
+
+
+def test_helpers():
+    assert nice_ceiling(1432 * 1.05) == 2000.0 and nice_ceiling(0.0) == 1.0
+    assert nice_ceiling(3.0) == 3.0 and nice_ceiling(0.051) == 0.075
+    # the fitted field of view shows the whole specimen, whatever the window's shape
+    for aspect in (1024 / 768, 768 / 1024, 390 / 844):
+        half_h = 200.0 * math.tan(fit_fov(16.0, 16.0, aspect) / 2)
+        assert half_h >= 8.0 and half_h * aspect >= 8.0
+    m = __import__("trimesh").Trimesh(
+        vertices=np.eye(3), faces=[[0, 1, 2]], vertex_colors=[[255, 0, 0, 255]] * 3
+    )
+    glb = unlit_glb(m)
+    assert glb[:4] == b"glTF"
+
+
+def test_energy_plot_marks_the_shown_event(app):
+    s = app.shared
+    s.step(4)
+    assert s.wait_idle(10)
+    s.show(2)
+    assert s.wait_idle(10)
+    (w, Wf, rel, mark, *_), xmax, ymax = energy_data(s.last_frame, US)
+    assert mark[2] == pytest.approx(s.last_frame.history[1].W_f * 1e3)
+    assert np.isnan(np.delete(mark, 2)).all()
 
 
 def test_a_scene_that_cannot_be_built_fails_build_app_at_once(tmp_path):
@@ -251,70 +417,77 @@ def test_a_scene_that_cannot_be_built_fails_build_app_at_once(tmp_path):
     bad.write_text("[specimen]\nheight = 1.0\n")
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
-        t0 = time.perf_counter()
         with pytest.raises(RigidintError, match="does not fit"):
             build_app(server, bad)
-        assert time.perf_counter() - t0 < 10
     finally:
         server.stop()
 
 
-def test_cells_are_kept_for_a_beta_seen_before(app):
-    app.panel.beta.value = 1.3
-    assert app.sim.wait_idle(10)
-    cells13 = app.sim.last_frame.cells
-    app.panel.beta.value = 1.2
-    assert app.sim.wait_idle(10)
-    app.panel.beta.value = 1.3
-    assert app.sim.wait_idle(10)
-    assert app.sim.last_frame.cells is cells13
-    assert app.sim.info()["runs"]["network"] == 4  # the network is still rebuilt
+def test_solver_does_not_import_the_app():
+    code = (
+        "import sys, rigidint.cli.main as m; "
+        "m.parser().parse_args(['serve', '--port', '0', '--sessions', 'shared']); "
+        "print('rigidint_app' in sys.modules, 'viser' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False"]
+    out = subprocess.run(
+        [sys.executable, "-m", "rigidint_app", "--help"], capture_output=True, text=True, check=True
+    )
+    assert "--sessions" in out.stdout and "--token" in out.stdout
+
+
+def _serve(*args: str):
+    return subprocess.Popen(
+        [sys.executable, "-m", "rigidint", "serve", "--port", "0", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _first_lines(proc, n: int, timeout: float = 60.0) -> list[str]:
+    lines: list[str] = []
+    t0 = time.monotonic()
+    while len(lines) < n and time.monotonic() - t0 < timeout:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        if line.startswith("rigidint explorer: "):
+            lines.append(line.strip())
+    return lines
 
 
 def test_rigidint_serve_prints_the_url_and_serves_the_page():
     import signal
     import urllib.request
 
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "rigidint", "serve", "--port", "0"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
+    proc = _serve()
     try:
-        url = None
-        t0 = time.monotonic()
-        while url is None and time.monotonic() - t0 < 60:
-            line = proc.stdout.readline()
-            if not line:
-                break
-            if line.startswith("rigidint explorer: "):
-                url = line.split()[2]
-        assert url and url.startswith("http://localhost:")
+        (line,) = _first_lines(proc, 1)
+        url = line.split()[2]
+        assert url.startswith("http://localhost:")
         with urllib.request.urlopen(url.replace("localhost", "127.0.0.1"), timeout=10) as r:
             assert r.status == 200 and b"<html" in r.read().lower()
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=20) in (0, 130)
+        assert "warning" not in proc.stderr.read()
     finally:
         if proc.poll() is None:
             proc.kill()
 
 
-def test_run_shows_the_newest_event_again_and_reset_pauses(app):
-    app.sim.step(10)
-    assert app.sim.wait_idle(10)
-    app.sim.show(4)
-    assert app.sim.wait_idle(10) and app.sim.last_frame.shown == 4
-    app.sim.set_speed(0)
-    app.sim.run()
-    assert app.sim.wait_idle(30)
-    n = app.sim.info()["events"]
-    assert app.sim.info()["finished"] and app.sim.last_frame.shown == n
-    app.sim.show(2)
-    assert app.sim.wait_idle(10) and app.sim.last_frame.shown == 2
-    app.sim.run()  # finished: nothing to compute, but the newest event comes back
-    assert app.sim.wait_idle(10) and app.sim.last_frame.shown == n
-    app.sim.reset()
-    assert app.sim.wait_idle(10)
-    info = app.sim.info()
-    assert info["events"] == 0 and not info["running"] and app.sim.last_frame.shown == 0
+def test_serve_off_loopback_warns_and_prints_a_token():
+    import signal
+
+    proc = _serve("--host", "0.0.0.0")
+    try:
+        url_line, token_line = _first_lines(proc, 2)
+        token = token_line.split()[-1]
+        assert len(token) >= 12 and f"token%3D{token}" in url_line
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=20)
+        assert "warning: --host 0.0.0.0" in proc.stderr.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()

@@ -1,11 +1,14 @@
 """The explorer in a real headless Chromium (Debian's, through playwright; see VISER.md).
 
 These must run in CI, so a missing playwright or chromium fails them instead of skipping them
-(``pip install -e ".[test]"`` and ``apt-get install chromium``, as .ci/run does).
+(``pip install -e ".[test]"`` and ``apt-get install chromium``, as .ci/run does). They wait on
+conditions (the page's text, the server's state), never on fixed sleeps, except to let
+SwiftShader draw before a pixel comparison.
 """
 
 from __future__ import annotations
 
+import html
 import io
 import re
 import tempfile
@@ -15,28 +18,20 @@ from pathlib import Path
 import numpy as np
 import playwright.sync_api as sync_api
 import pytest
+import viser
+from rigidint_app import build_app
 from rigidint_app.browser import CHROMIUM, launch
+from rigidint_app.explorer import default_scene_name
+from rigidint_app.export import scene_toml
+from rigidint_app.layers import build_lines
 
-
-def _paper_counts() -> tuple[int, int]:
-    """(kept particles, interfaces) of the default scene, from the solver itself."""
-    from pathlib import Path
-
-    from rigidint.model.pipeline import build
-    from rigidint.scene import load_scene
-
-    spec = build(load_scene(Path(__file__).resolve().parents[1] / "scenes" / "paper1987.toml"))
-    return spec.n_kept, spec.m
-
-
-KEPT, INTERFACES = _paper_counts()
-
+import rigidint
 
 pytestmark = pytest.mark.browser
 
 HIDE_NOTICES = ".mantine-Notifications-root{display:none !important}"
-CELL_RGB = np.array([211, 202, 180])  # a carrying particle's cell, as measured on screen
 SCREENSHOT = Path(__file__).resolve().parent.parent / "docs" / "explorer.png"
+SCENE = rigidint.load_scene(default_scene_name())
 
 
 @pytest.fixture(scope="module")
@@ -48,19 +43,62 @@ def playwright():
 
 
 @pytest.fixture
-def browser(playwright, app):
-    """A fresh browser per test, closed before the app's server stops (else stop() waits 6 s
-    for the browser's idle connections)."""
+def browser(playwright):
     with tempfile.TemporaryDirectory() as tmp:
         ctx = launch(playwright, tmp, accept_downloads=True)
         yield ctx
         ctx.close()
 
 
-def open_page(browser, app):
+class Server:
+    """An explorer on port 0; closed after the test (browsers first, see ``browser``)."""
+
+    def __init__(self, **kw):
+        self.server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+        self.app = build_app(self.server, **kw)
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.server.get_port()}"
+
+    def close(self) -> None:
+        self.app.close()
+        self.server.stop()
+
+
+@pytest.fixture
+def servers():
+    made: list[Server] = []
+
+    def make(**kw) -> Server:
+        made.append(Server(**kw))
+        return made[-1]
+
+    yield make
+    for s in made:
+        s.close()
+
+
+def wait_for(cond, timeout: float = 20.0, what: str = "condition"):
+    end = time.monotonic() + timeout
+    while True:
+        v = cond()
+        if v:
+            return v
+        if time.monotonic() > end:
+            raise AssertionError(f"timed out waiting for {what}")
+        time.sleep(0.05)
+
+
+def open_page(browser, srv: Server, size=(1400, 900), query: str = "", gui: bool = True):
+    """A page on ``srv``; returns (page, viewer) once the GUI and the canvas are up."""
+    before = set(srv.app.viewers)
     page = browser.new_page()
-    page.goto(f"http://127.0.0.1:{app.server.get_port()}")
-    page.get_by_role("button", name="Step").wait_for(timeout=15000)
+    page.set_viewport_size({"width": size[0], "height": size[1]})
+    page.goto(srv.url + query)
+    if not gui:
+        return page, None
+    step_button(page).wait_for(timeout=30000)
     page.add_style_tag(content=HIDE_NOTICES)
     page.wait_for_function(
         """() => {
@@ -70,9 +108,30 @@ def open_page(browser, app):
                 if (parseFloat(getComputedStyle(e).opacity) < 1) return false;
             return c.width > 100;
         }""",
-        timeout=15000,
+        timeout=30000,
     )
-    return page
+    new = wait_for(lambda: set(srv.app.viewers) - before, what="the viewer")
+    return page, srv.app.viewers[max(new)]
+
+
+def step_button(page):
+    return page.get_by_role("button", name="Step", exact=True)
+
+
+def button(page, name: str):
+    return page.get_by_role("button", name=name, exact=True)
+
+
+def status(page) -> str:
+    return page.locator("p").filter(has_text=re.compile(r"\d+ interfaces")).first.inner_text()
+
+
+def wait_status(page, pattern: str, timeout: float = 20.0) -> str:
+    return wait_for(
+        lambda: (t := status(page)) and re.search(pattern, t) and t,
+        timeout,
+        f"status ~ {pattern!r} (last: {status(page)!r})",
+    )
 
 
 def canvas_rgb(page) -> np.ndarray:
@@ -85,132 +144,251 @@ def canvas_rgb(page) -> np.ndarray:
     return iio.imread(io.BytesIO(png))[..., :3].astype(int)
 
 
-def cell_fraction(img: np.ndarray) -> float:
-    return float((np.abs(img - CELL_RGB).max(axis=-1) < 24).mean())
+def settled_canvas(page) -> np.ndarray:
+    """The canvas once two screenshots 0.3 s apart agree (SwiftShader drew the last update)."""
+    last = canvas_rgb(page)
+    for _ in range(30):
+        page.wait_for_timeout(300)
+        now = canvas_rgb(page)
+        if now.shape == last.shape and np.array_equal(now, last):
+            return now
+        last = now
+    return last
 
 
-def status(page) -> str:
-    return page.locator("p").filter(has_text=re.compile(r"\d+ interfaces")).first.inner_text()
+def number_inputs(page):
+    return page.locator("input.mantine-NumberInput-input")
 
 
-def interfaces(text: str) -> int:
-    return int(re.search(r"(\d+) interfaces", text).group(1))
+def text_input(page, label: str):
+    return page.locator(f"xpath=//label[text()='{label}']/ancestor::div[.//input][1]//input").first
 
 
-def wait_status(page, pattern, timeout: float = 10.0) -> str:
-    """The status text once it matches ``pattern`` (a regex or a predicate), or at the timeout."""
-    ok = pattern if callable(pattern) else (lambda t: re.search(pattern, t))
-    end = time.monotonic() + timeout
-    while True:
-        text = status(page)
-        if ok(text) or time.monotonic() > end:
-            return text
-        time.sleep(0.1)
+def check_picture(viewer) -> None:
+    """What this browser's nodes hold equals an independent simulation's state at the event."""
+    s = viewer.session
+    assert s.wait_idle(30)
+    f = s.last_frame
+    sim = rigidint.Simulation(f.scene)
+    for _ in f.history:
+        sim.step()
+    assert sim.events == f.history
+    lines = build_lines(sim.specimen, sim.state(f.shown))
+    d = viewer.view.drawn
+    assert d["event"] == f.shown
+    for b in range(3):
+        assert np.array_equal(d[f"band{b}"], lines.band_ids[b])
+    assert np.array_equal(d["cracks"], lines.cracked)
+    assert viewer.view.cracks.visible == bool(len(viewer.view._tail))
 
 
-def number_input(page, label: str):
-    return page.locator(
-        f"xpath=//label[text()='{label}']/ancestor::div"
-        "[.//input[contains(@class,'mantine-NumberInput-input')]][1]"
-        "//input[contains(@class,'mantine-NumberInput-input')]"
-    ).first
-
-
-def settle(page, seconds: float = 0.6) -> None:
-    page.wait_for_timeout(seconds * 1000)  # SwiftShader draws the last update
-
-
-def _events_with_a_red_band(n_min: int = 40, n_max: int = 120) -> int:
-    """The first event count from n_min on after which a few interfaces stand at >= 80 %."""
-    from rigidint.model.pipeline import build, make_engine
-    from rigidint.scene import load_scene
-
-    scene = load_scene(Path(__file__).resolve().parents[1] / "scenes" / "paper1987.toml")
-    eng = make_engine(scene, build(scene))
-    for k in range(1, n_max + 1):
-        eng.step()
-        if k >= n_min and np.sum(eng.state_at(k).ratio >= 0.8) >= 3:
-            return k
-    raise AssertionError("no state with a >= 80 % band in the first events")
-
-
-def test_page_shows_the_particles_and_the_status(browser, app):
-    k = _events_with_a_red_band()
-    app.sim.step(k)  # something to look at in the screenshot
-    assert app.sim.wait_idle(10)
-    page = open_page(browser, app)
-    assert re.search(
-        rf"{KEPT} particles.*{INTERFACES} interfaces", wait_status(page, f"{k} events"), re.S
-    )
-    settle(page)
-    img = canvas_rgb(page)
-    assert cell_fraction(img) > 0.25  # the cells cover a good part of the view
-    red = (img[..., 0] > 180) & (img[..., 1] < 60) & (img[..., 2] < 60)
-    assert red.sum() > 50  # the >= 80 % band is drawn
+def test_first_visit_every_path_and_reset_equals_a_fresh_server(browser, servers):
+    srv = servers(speed=200.0)
+    page, v = open_page(browser, srv)
+    assert page.title() == SCENE.title
+    assert page.get_by_text(SCENE.description.split("\n")[0][:40]).first.is_visible()
+    text = wait_status(page, r"Event 0 of 0")
+    assert "paused" in text
+    check_picture(v)
+    step_button(page).click()
+    wait_status(page, r"Event 1 of 1\b")
+    check_picture(v)
+    button(page, "Step back").click()
+    wait_status(page, r"Event 0 of 1\b")
+    check_picture(v)
+    button(page, "Run").click()
+    text = wait_status(page, r"finished", timeout=60)
+    n = v.session.info()["events"]
+    assert f"Event {n} of {n}" in text
+    check_picture(v)
+    gen = v.session.info()["generation"]
+    button(page, "Run").click()  # at the end: replays from event 0
+    wait_for(lambda: v.session.info()["generation"] > gen, 10, "the replay")
+    wait_for(lambda: v.session.info()["finished"] and v.session.info()["events"] == n, 60, "end")
+    wait_status(page, rf"(?s)Event {n} of {n}\b.*finished")
+    button(page, "Reset").click()
+    wait_status(page, r"Event 0 of 0")
+    check_picture(v)
+    # (the frame's lines are hidden: their antialiasing differs by a pixel in SwiftShader after
+    # the panel's scrollbar came and went; the specimen's layers are what this compares)
+    for h in v.view.frame_nodes:
+        h.visible = False
+    after_reset = settled_canvas(page)
+    fresh = servers()
+    page2, v2 = open_page(browser, fresh)
+    wait_status(page2, r"Event 0 of 0")
+    shown = [h.visible for h in v2.view.frame_nodes]
+    for h in v2.view.frame_nodes:
+        h.visible = False
+    first = settled_canvas(page2)
+    for h, vis in zip(v2.view.frame_nodes, shown, strict=True):
+        h.visible = vis
+    assert first.shape == after_reset.shape
+    differ = np.abs(first - after_reset).max(axis=-1) > 24
+    assert differ.mean() < 1e-4, f"{differ.mean():.2%} of the pixels differ"
+    # a picture for the docs: a few events on, something cracked
+    v2.session.step(40)
+    wait_status(page2, r"Event 40 of 40")
+    settled_canvas(page2)
     SCREENSHOT.parent.mkdir(exist_ok=True)
-    page.screenshot(path=str(SCREENSHOT))
-    page.close()
+    page2.screenshot(path=str(SCREENSHOT))
 
 
-def test_beta_changes_the_interface_count_and_the_picture(browser, app):
-    page = open_page(browser, app)
-    settle(page)
-    before = canvas_rgb(page)
-    box = number_input(page, "beta")
-    box.fill("1.35")
-    box.press("Enter")
-    n = interfaces(wait_status(page, lambda t: interfaces(t) != INTERFACES))
-    assert n != INTERFACES and n == app.sim.info()["interfaces"]
-    assert app.sim.info()["runs"]["packing"] == 1  # beta does not repack
-    settle(page)
-    after = canvas_rgb(page)
-    assert np.abs(after - before).max(axis=-1).astype(bool).mean() > 0.01
-    page.close()
+def test_bad_values_in_every_box_then_step(browser, servers):
+    srv = servers()
+    page, v = open_page(browser, srv)
+    s = v.session
+    boxes = number_inputs(page)
+    count = boxes.count()
+    assert count >= 4  # speed, event, beta, notch (the Fuller ones are disabled here)
+    typed = 0
+    for k in range(count):
+        box = boxes.nth(k)
+        if box.is_disabled():
+            continue
+        for text in ("-1", "1e9", "2.7", "abc", "3"):
+            box.fill(text)
+            box.press("Enter")
+            typed += 1
+    seed = text_input(page, "Seed (whole number)")
+    for text in ("-1", "1e9", "2.7", "abc", "3"):
+        seed.fill(text)
+        seed.press("Enter")
+    assert typed >= 20
+    wait_for(lambda: s.scene.get("particles.seed") == 3, 20, "seed 3")
+    assert s.wait_idle(30)
+    assert 1.05 <= s.scene.get("interfaces.beta") <= 1.6
+    assert s.speed <= 200
+    n0 = s.info()["events"]
+    step_button(page).click()
+    wait_for(lambda: s.info()["events"] == n0 + 1, 20, "the step")
+    assert s.wait_idle(20)
+    assert not s.info()["error"]
+    # what the page shows is what the session runs
+    beta = f"{s.scene.get('interfaces.beta'):g}"
+    page.wait_for_function(
+        """([b]) => [...document.querySelectorAll('input.mantine-NumberInput-input')]
+                     .some(e => e.value === b)""",
+        arg=[beta],
+        timeout=10000,
+    )
+    assert seed.input_value() == "3"
 
 
-def test_step_adds_exactly_one_event_and_the_plots_get_it(browser, app):
-    page = open_page(browser, app)
-    plot = page.locator(".uplot", has_text="Load P vs displacement w").first
-    plot.scroll_into_view_if_needed()
-    settle(page, 0.3)
-    before = plot.screenshot()
-    page.get_by_role("button", name="Step").click()
-    text = wait_status(page, r"\b1 events")
-    assert re.search(r"\b1 events", text)
-    assert app.sim.wait_idle(10)
-    assert len(app.sim.history()) == 1
-    assert len(app.panel.plot_P.data[0]) == 4
-    assert number_input(page, "Event").input_value() == "1"
-    settle(page, 0.3)
-    assert plot.screenshot() != before  # the curve now has its first secant
-    with page.expect_download(timeout=10000) as dl:  # and the export has it too
-        page.get_by_role("button", name="Curve (CSV)").click()
-    rows = Path(dl.value.path()).read_text().splitlines()
-    assert rows[0].startswith("event,w,P_peak") and len(rows) == 2
-    page.close()
-
-
-def test_a_second_browser_sees_the_same_state_and_may_leave(browser, app):
-    a = open_page(browser, app)
-    b = open_page(browser, app)
-    for _ in range(2):
-        a.get_by_role("button", name="Step").click()
-        wait_status(a, r"events")
-    assert re.search(r"\b2 events", wait_status(b, r"\b2 events"))
-    assert number_input(b, "Event").input_value() == "2"
-    box = number_input(b, "Notch depth (in)")
-    box.fill("2")
-    box.press("Enter")
-    wait_status(a, r"\b0 events")
-    assert number_input(a, "Notch depth (in)").input_value() == "2"
-    assert app.sim.info()["runs"] == {"packing": 1, "network": 1, "specimen": 2}
-    app.sim.set_speed(100)  # the paper's 107 events in about a second
-    a.get_by_role("button", name="Run").click()
-    wait_status(b, "running")
-    assert not app.sim.info()["finished"]
-    b.close()  # leaves mid-run
-    assert app.sim.wait_idle(30)
-    assert app.sim.info()["finished"] and not app.sim.info()["error"]
-    assert re.search(r"finished", wait_status(a, "finished"))
-    assert len(app.server.get_clients()) == 1
+def test_private_sessions_and_a_shared_one_with_lock(browser, servers):
+    srv = servers()
+    a, va = open_page(browser, srv)
+    b, vb = open_page(browser, srv)
+    assert va.session is not vb.session
+    step_button(a).click()
+    wait_status(a, r"Event 1 of 1\b")
+    assert "Event 0 of 0" in status(b) and vb.session.info()["events"] == 0
     a.close()
+    wait_for(lambda: va.session._thread.is_alive() is False, 10, "the closed session")
+    shared = servers(sessions="shared")
+    c, vc = open_page(browser, shared)
+    d, vd = open_page(browser, shared)
+    assert vc.session is vd.session
+    step_button(d).click()
+    wait_status(c, r"Event 1 of 1\b")
+    lock = c.get_by_label("Lock controls")
+    lock.check()
+    wait_for(lambda: step_button(d).is_disabled(), 10, "view-only controls")
+    assert not step_button(c).is_disabled()
+    step_button(c).click()
+    wait_status(d, r"Event 2 of 2\b")
+
+
+def test_click_on_a_particle_shows_its_numbers(browser, servers):
+    srv = servers()
+    page, v = open_page(browser, srv, size=(1024, 768))
+    v.session.step(5)
+    wait_status(page, r"Event 5 of 5")
+    spec = v.session.last_frame.spec
+    settled_canvas(page)
+    box = (
+        page.locator("canvas")
+        .nth(
+            int(
+                np.argmax(
+                    [
+                        page.locator("canvas").nth(k).evaluate("c => c.width * c.height")
+                        for k in range(page.locator("canvas").count())
+                    ]
+                )
+            )
+        )
+        .bounding_box()
+    )
+    cam = v.target.camera
+    W, H = spec.packing.width, spec.packing.height
+    half_h = 200.0 * np.tan(cam.fov / 2)
+    scale = box["height"] / (2 * half_h)  # css px per in
+    kept = np.flatnonzero(spec.kept)
+    p = int(kept[np.argmin(np.sum((spec.packing.x[kept] - [W / 2, H / 2]) ** 2, axis=1))])
+    x, y = spec.packing.x[p]
+    look = cam.look_at
+    page.mouse.click(
+        box["x"] + box["width"] / 2 + (x - look[0]) * scale,
+        box["y"] + box["height"] / 2 - (y - look[1]) * scale,
+    )
+    wait_for(lambda: v.selection is not None, 10, "a selection")
+    assert v.selection.kind == "particle" and v.selection.id == p
+    page.get_by_text(f"Particle {p}").first.wait_for(timeout=10000)
+    step_button(page).click()
+    wait_status(page, r"Event 6 of 6")
+    page.get_by_text(re.compile(rf"Particle {p}\b.*event 6")).first.wait_for(timeout=10000)
+
+
+def test_save_scene_downloads_the_run_scene(browser, servers):
+    srv = servers()
+    page, v = open_page(browser, srv)
+    page.get_by_text("Export").first.click()
+    with page.expect_download(timeout=15000) as dl:
+        button(page, "Save scene (TOML)").click()
+    data = Path(dl.value.path()).read_bytes()
+    assert data == scene_toml(v.session.last_frame)
+    saved = tempfile.NamedTemporaryFile(suffix=".toml", delete=False)
+    saved.write(data)
+    saved.close()
+    assert rigidint.load_scene(saved.name).values == v.session.scene.values
+
+
+def test_a_token_is_needed_before_anything_shows(browser, servers):
+    srv = servers(token="s3cret-token")
+    page, _ = open_page(browser, srv, gui=False)
+    page.get_by_text("This explorer needs a token").wait_for(timeout=30000)
+    assert step_button(page).count() == 0 and not srv.app.viewers
+    box = text_input(page, "Token")
+    box.fill("wrong")
+    button(page, "Open").click()
+    page.get_by_text("Wrong token").first.wait_for(timeout=10000)
+    assert not srv.app.viewers
+    box.fill("s3cret-token")
+    button(page, "Open").click()
+    step_button(page).wait_for(timeout=30000)
+    assert len(srv.app.viewers) == 1
+    port = srv.server.get_port()
+    q = f"/?websocket=ws://127.0.0.1:{port}/%3Ftoken%3Ds3cret-token"
+    page2, v2 = open_page(browser, srv, query=q)
+    assert v2 is not None and len(srv.app.viewers) == 2
+
+
+@pytest.mark.parametrize("size", [(1024, 768), (768, 1024), (390, 844)])
+def test_the_camera_fits_the_specimen_to_the_window(browser, servers, size):
+    srv = servers()
+    page, v = open_page(browser, srv, size=size)
+    wait_for(lambda: v.view._aspect is not None, 10, "the camera fit")
+    img = settled_canvas(page)
+    load = np.array([200, 0, 120])  # the top edge (loaded), the bottom edge (support)
+    support = np.array([0, 120, 60])
+    for color in (load, support):
+        hit = np.abs(img - color).max(axis=-1) < 40
+        assert hit.sum() > 20, f"{color} not on screen at {size}"
+    cell = (np.abs(img - [214, 196, 160]).max(axis=-1) < 30) | (
+        np.abs(img - [190, 170, 130]).max(axis=-1) < 30
+    )
+    ys, xs = np.nonzero(cell)
+    assert xs.min() > 0 and xs.max() < img.shape[1] - 1, "cut off at the sides"
+    assert ys.min() > 0 and ys.max() < img.shape[0] - 1, "cut off at the top or bottom"
+    _ = html
