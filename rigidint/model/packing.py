@@ -63,6 +63,9 @@ class Packing:
         return out
 
 
+FULL_SHORTFALL = 0.005  # area fraction of a Fuller grading that may stay unplaced (see pack)
+
+
 def pack(
     gradation: Gradation,
     width: float | None,
@@ -107,6 +110,12 @@ def pack(
         x, y, r = _place(radii, width, height, g_lo, g_hi, rng)
     placed = len(r)
     fill = gradation.kind == "fuller" and gradation.aggregate_fraction is None
+    # a fixed fraction near the dense one: the specimen is full when the last few discs come
+    # (seed 1 of fuller_large: 9524 of 9525 placed); the packing is then the specimen filled,
+    # as with "auto", short of FULL_SHORTFALL of the requested area at most
+    short = 1.0 - float(np.sum(r**2) / np.sum(radii**2)) if placed < len(radii) else 0.0
+    if gradation.kind == "fuller" and 0.0 < short <= FULL_SHORTFALL:
+        fill = True
     if placed < len(radii) and not fill:
         need = np.pi * np.sum(radii**2)
         got = np.pi * np.sum(r**2)
