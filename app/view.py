@@ -50,9 +50,14 @@ def _rgb(name: str) -> np.ndarray:
     return np.array(COLORS[name], np.uint8)
 
 
-def fit_fov(W: float, H: float, aspect: float) -> float:
-    """Vertical field of view (rad) at CAMERA_DISTANCE that shows W x H whole at ``aspect``."""
-    half = 0.5 * FIT_MARGIN * max(H, W / max(aspect, 1e-6))
+NARROW_PX = 600  # a window narrower than this gets viser's bottom sheet over its lower part
+NARROW_TOP = 0.4  # there the specimen fits the top 40 % of the canvas, above the sheet
+
+
+def fit_fov(W: float, H: float, aspect: float, top: float = 1.0) -> float:
+    """Vertical field of view (rad) at CAMERA_DISTANCE that shows W x H whole in the top
+    fraction ``top`` of a canvas of ``aspect`` (width / height)."""
+    half = 0.5 * FIT_MARGIN * max(H / top, W / max(aspect, 1e-6))
     return 2 * math.atan(half / CAMERA_DISTANCE)
 
 
@@ -202,11 +207,15 @@ class View:
         except AssertionError:  # the browser has not sent its camera yet: fit when it does
             return
         self._aspect = aspect
+        top = NARROW_TOP if cam.image_width < NARROW_PX else 1.0
+        fov = fit_fov(W, H, aspect, top)
+        half = CAMERA_DISTANCE * math.tan(fov / 2)  # the canvas' half height, in
+        y = H / 2 - (1.0 - top) * half  # the specimen's centre in the middle of the top part
         with target.atomic():
             cam.up_direction = (0.0, 1.0, 0.0)
-            cam.position = (W / 2, H / 2, CAMERA_DISTANCE)
-            cam.look_at = (W / 2, H / 2, 0.0)
-            cam.fov = fit_fov(W, H, aspect)
+            cam.position = (W / 2, y, CAMERA_DISTANCE)
+            cam.look_at = (W / 2, y, 0.0)
+            cam.fov = fov
             cam.far = 2 * CAMERA_DISTANCE
 
     def on_camera(self) -> None:

@@ -392,8 +392,10 @@ def test_helpers():
     assert nice_ceiling(3.0) == 3.0 and nice_ceiling(0.051) == 0.075
     # the fitted field of view shows the whole specimen, whatever the window's shape
     for aspect in (1024 / 768, 768 / 1024, 390 / 844):
-        half_h = 200.0 * math.tan(fit_fov(16.0, 16.0, aspect) / 2)
-        assert half_h >= 8.0 and half_h * aspect >= 8.0
+        for top in (1.0, 0.4):
+            half_h = 200.0 * math.tan(fit_fov(16.0, 12.0, aspect, top) / 2)
+            assert 2 * half_h * top >= 12.0 and 2 * half_h * aspect >= 16.0
+            assert min(2 * half_h * top / 12.0, 2 * half_h * aspect / 16.0) < 1.1  # not loose
     m = __import__("trimesh").Trimesh(
         vertices=np.eye(3), faces=[[0, 1, 2]], vertex_colors=[[255, 0, 0, 255]] * 3
     )

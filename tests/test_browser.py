@@ -8,7 +8,6 @@ SwiftShader draw before a pixel comparison.
 
 from __future__ import annotations
 
-import html
 import io
 import re
 import tempfile
@@ -374,21 +373,44 @@ def test_a_token_is_needed_before_anything_shows(browser, servers):
     assert v2 is not None and len(srv.app.viewers) == 2
 
 
-@pytest.mark.parametrize("size", [(1024, 768), (768, 1024), (390, 844)])
-def test_the_camera_fits_the_specimen_to_the_window(browser, servers, size):
-    srv = servers()
-    page, v = open_page(browser, srv, size=size)
-    wait_for(lambda: v.view._aspect is not None, 10, "the camera fit")
-    img = settled_canvas(page)
-    load = np.array([200, 0, 120])  # the top edge (loaded), the bottom edge (support)
-    support = np.array([0, 120, 60])
-    for color in (load, support):
-        hit = np.abs(img - color).max(axis=-1) < 40
-        assert hit.sum() > 20, f"{color} not on screen at {size}"
-    cell = (np.abs(img - [214, 196, 160]).max(axis=-1) < 30) | (
+def fit_problem(img: np.ndarray, narrow: bool) -> str:
+    """ "" when the whole specimen is on the canvas (both loaded edges, no cell at the border),
+    else what is wrong."""
+    for name, color in (("top edge", (200, 0, 120)), ("bottom edge", (0, 120, 60))):
+        if (np.abs(img - color).max(axis=-1) < 40).sum() < 20:
+            return f"{name} not on screen"
+    cell = (np.abs(img - [211, 202, 180]).max(axis=-1) < 30) | (
         np.abs(img - [190, 170, 130]).max(axis=-1) < 30
     )
-    ys, xs = np.nonzero(cell)
-    assert xs.min() > 0 and xs.max() < img.shape[1] - 1, "cut off at the sides"
-    assert ys.min() > 0 and ys.max() < img.shape[0] - 1, "cut off at the top or bottom"
-    _ = html
+    # rows and columns that are mostly cells (a few text pixels in the panel may match)
+    ys = np.flatnonzero(cell.mean(axis=1) > 0.1)
+    xs = np.flatnonzero(cell.mean(axis=0) > 0.1)
+    if not len(ys) or not len(xs):
+        return "no cells on screen"
+    if narrow:  # viser's panel covers the lower part: the specimen fits the top 40 %
+        if ys.max() > 0.42 * img.shape[0]:
+            return f"below the top 40 % ({ys.max()} of {img.shape[0]})"
+    if xs.min() == 0 or xs.max() == img.shape[1] - 1:
+        return "cut off at the sides"
+    if ys.min() == 0 or ys.max() == img.shape[0] - 1:
+        return "cut off at the top or bottom"
+    return ""
+
+
+def test_the_camera_fits_the_specimen_on_connect_and_on_resize(browser, servers):
+    srv = servers()
+    page, v = open_page(browser, srv, size=(1024, 768))
+    for size in ((1024, 768), (768, 1024), (390, 844)):
+        if size != (1024, 768):
+            page.set_viewport_size({"width": size[0], "height": size[1]})
+        problem: list[str] = []
+
+        def fits(size=size, problem=problem) -> bool:
+            img = canvas_rgb(page)
+            problem[:] = [fit_problem(img, size[0] < 600)]
+            return img.shape[1] <= size[0] and not problem[0]
+
+        try:
+            wait_for(fits, 20, f"the specimen to fit at {size}")
+        except AssertionError:
+            raise AssertionError(f"{size}: {problem}") from None
