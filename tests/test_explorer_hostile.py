@@ -1,0 +1,130 @@
+"""A hostile websocket client (not a browser: raw viser messages) cannot break the explorer:
+malformed values never reach a session nor log a traceback, disabled or foreign controls do not
+change, and its flood is rate-limited so another client's Step still goes through."""
+
+from __future__ import annotations
+
+import asyncio
+import threading
+import time
+
+import msgspec
+import viser
+import websockets
+from rigidint_app import build_app
+
+
+class RawClient:
+    """A websocket client speaking viser's wire format, in its own thread."""
+
+    def __init__(self, port: int, path: str = "/"):
+        self.url = f"ws://127.0.0.1:{port}{path}"
+        self.loop = asyncio.new_event_loop()
+        self.ready = threading.Event()
+        self.closed = False
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+        assert self.ready.wait(20)
+
+    def _run(self) -> None:
+        asyncio.set_event_loop(self.loop)
+        self.loop.run_until_complete(self._main())
+
+    async def _main(self) -> None:
+        proto = f"viser-v{viser.__version__}"
+        async with websockets.connect(self.url, subprotocols=[proto], max_size=None) as ws:
+            self.ws = ws
+            camera = {  # viser counts a client as connected from its first camera message
+                "type": "ViewerCameraMessage",
+                "wxyz": [1.0, 0.0, 0.0, 0.0],
+                "position": [0.0, 0.0, 10.0],
+                "fov": 1.0,
+                "image_height": 600,
+                "image_width": 800,
+                "near": 0.01,
+                "far": 1000.0,
+                "look_at": [0.0, 0.0, 0.0],
+                "up_direction": [0.0, 1.0, 0.0],
+            }
+            await ws.send(msgspec.msgpack.encode(camera))
+            self.ready.set()
+            try:
+                while not self.closed:
+                    try:
+                        await asyncio.wait_for(ws.recv(), 0.2)  # read and drop
+                    except TimeoutError:
+                        pass
+            except websockets.ConnectionClosed:
+                pass
+
+    def send(self, uuid: str, updates: dict, times: int = 1) -> None:
+        raw = msgspec.msgpack.encode({"type": "GuiUpdateMessage", "uuid": uuid, "updates": updates})
+
+        async def go() -> None:
+            for _ in range(times):
+                await self.ws.send(raw)
+
+        asyncio.run_coroutine_threadsafe(go(), self.loop).result(60)
+
+    def close(self) -> None:
+        self.closed = True
+        self._thread.join(5)
+
+
+def wait_for(cond, timeout: float = 20.0) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if cond():
+            return True
+        time.sleep(0.05)
+    return bool(cond())
+
+
+def test_malformed_and_flooding_client(capfd):
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    app = build_app(server)
+    a = b = None
+    try:
+        a = RawClient(server.get_port())
+        assert wait_for(lambda: len(app.viewers) == 1)
+        va = next(iter(app.viewers.values()))
+        b = RawClient(server.get_port())
+        assert wait_for(lambda: len(app.viewers) == 2)
+        vb = next(v for v in app.viewers.values() if v is not va)
+        sa = va.session
+        assert sa.wait_idle(20)
+        beta = va.panel.inputs["interfaces.beta"]._impl.uuid
+        d_max = va.panel.inputs["particles.d_max"]._impl.uuid
+        gen = sa.info()["generation"]
+        for updates in ({"value": "abc"}, {"value": None}, {"max": 99.0}, {"value": [1, 2]}):
+            a.send(beta, updates)
+        a.send(d_max, {"value": 1.0})  # disabled (the paper's gradation)
+        a.send(vb.panel.inputs["interfaces.beta"]._impl.uuid, {"value": 1.3})  # b's control
+        a.send(beta, {"value": 99.0})  # out of range: clamped to the slider's 1.6
+        assert wait_for(lambda: sa.scene.get("interfaces.beta") == 1.6)
+        assert sa.wait_idle(20) and sa.info()["generation"] == gen + 1
+        assert sa.scene.get("particles.d_max") == app.scene.get("particles.d_max")
+        assert vb.session.scene.get("interfaces.beta") == app.scene.get("interfaces.beta")
+        assert app.guard.refused >= 5
+        # a flood of Step clicks from a; b's one Step still comes through at once
+        step_a = va.panel.step._impl.uuid
+        t0 = time.monotonic()
+        flood = threading.Thread(target=a.send, args=(step_a, {"value": True}, 3000))
+        flood.start()
+        time.sleep(0.2)
+        b.send(vb.panel.step._impl.uuid, {"value": True})
+        assert wait_for(lambda: vb.session.info().get("events") == 1, 10)
+        flood.join(60)
+        dt = time.monotonic() - t0
+        assert wait_for(lambda: sa.wait_idle(1), 30)
+        steps = sa.info()["events"]
+        assert app.guard.dropped > 2000
+        assert steps <= app.guard.burst + app.guard.rate * (dt + 1)
+        err = capfd.readouterr().err
+        assert "Traceback" not in err, err
+    finally:
+        for c in (a, b):
+            if c is not None:
+                c.close()
+        app.close()
+        server.stop()
