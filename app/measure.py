@@ -1,51 +1,47 @@
-"""Measure the explorer's targets: ``python -m rigidint_app.measure [--cycles N] [--no-browser]``.
+"""Measure the explorer: ``python -m rigidint_app.measure {sessions,browser,large}``.
 
-1. regenerate latency: a slider change (beta, notch depth, seed) until its frame is sent
-   (server), and until the new status is in the page and two animation frames later (browser);
-2. frames per second while running (sent by the server, and received by the page);
-3. memory over a long session: N cycles of (new seed, run to the end), process RSS and the
-   page's JS heap.
+- ``sessions [-n 30]``: n private sessions on the paper's scene, each a real websocket client;
+  the time from a beta change to that session's new frame, one session at a time and all at
+  once, and the server's memory (RSS).
+- ``browser``: in headless Chromium (software WebGL), distinct updates per second that the page
+  shows while running at the default speed (status texts seen by a MutationObserver), and the
+  time from a change of each control to the new status on screen plus two animation frames
+  (median over ``--changes`` changes per control).
+- ``large [SCENE]``: a large scene (default fuller_large) in the browser: time to the first
+  picture, updates per second while running, and the time from Pause to the status on screen.
 
-The browser part needs playwright and Debian's chromium (as the browser tests do).
+Machine, load and commands go with the numbers into docs/explorer.md.
 """
 
 from __future__ import annotations
 
 import argparse
+import asyncio
 import statistics
 import tempfile
+import threading
 import time
 from pathlib import Path
 
+import msgspec
 import viser
 
-from .browser import FLAGS as BROWSER_FLAGS
 from .browser import launch
 from .explorer import build_app
 
-#: memory figures and a forced GC for the memory-flatness measurement
-FLAGS = [*BROWSER_FLAGS, "--enable-precise-memory-info", "--js-flags=--expose-gc"]
-
-# in the page: time from the Enter key to the status text changing, then two animation frames
 WATCH = """() => {
   const p = [...document.querySelectorAll('p')].find(e => / interfaces/.test(e.innerText));
-  window.__t0 = null; window.__t1 = null; window.__t2 = null; window.__n = 0;
-  window.__times = []; let last = p.innerText;
-  document.addEventListener('keydown', e => {
-    if (e.key === 'Enter') window.__t0 = performance.now();
-  }, {capture: true, once: true});
+  window.__times = []; window.__texts = []; window.__t0 = null; window.__t2 = null;
+  let last = p.innerText;
   if (window.__obs) window.__obs.disconnect();
   window.__obs = new MutationObserver(() => {
     const t = performance.now();
-    if (p.innerText === last) return;  // one new status text = one frame received
+    if (p.innerText === last) return;
     last = p.innerText;
-    window.__n += 1; window.__times.push(t);
-    if (window.__t0 !== null && window.__t1 === null) {
-      window.__t1 = t;
+    window.__times.push(t); window.__texts.push(last);
+    if (window.__t0 !== null && window.__t2 === null)
       requestAnimationFrame(() => requestAnimationFrame(() => {
-        window.__t2 = performance.now();
-      }));
-    }
+        window.__t2 = performance.now(); }));
   });
   window.__obs.observe(p, {childList: true, subtree: true, characterData: true});
 }"""
@@ -58,124 +54,259 @@ def rss_mib() -> float:
     return float("nan")
 
 
-def server_latency(app, trials: int = 5) -> dict[str, list[float]]:
-    p = app.panel
-    plans = {  # values not seen before (cells are cached per packing and beta)
-        "beta": (p.beta, [round(1.21 + 0.01 * k, 2) for k in range(3 * trials)]),
-        "notch": (p.notch, [2.0, 3.0, 4.0] * trials),
-        "seed": (p.seed, list(range(1, 3 * trials + 1))),
-    }
-    out: dict[str, list[float]] = {}
-    for name, (handle, values) in plans.items():
-        times = []
-        for v in values:
-            f0 = app.sim.frames
+class WsClient:
+    """A websocket client that says it is a browser (a camera message) and reads everything."""
+
+    def __init__(self, port: int):
+        self.loop = asyncio.new_event_loop()
+        self.ready = threading.Event()
+        self.stop = False
+        self.port = port
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+        self.ready.wait(30)
+
+    def _run(self) -> None:
+        import websockets
+
+        async def main() -> None:
+            proto = f"viser-v{viser.__version__}"
+            url = f"ws://127.0.0.1:{self.port}/"
+            async with websockets.connect(url, subprotocols=[proto], max_size=None) as ws:
+                cam = {
+                    "type": "ViewerCameraMessage",
+                    "wxyz": [1.0, 0.0, 0.0, 0.0],
+                    "position": [0.0, 0.0, 10.0],
+                    "fov": 1.0,
+                    "image_height": 900,
+                    "image_width": 1000,
+                    "near": 0.01,
+                    "far": 1000.0,
+                    "look_at": [0.0, 0.0, 0.0],
+                    "up_direction": [0.0, 1.0, 0.0],
+                }
+                await ws.send(msgspec.msgpack.encode(cam))
+                self.ready.set()
+                while not self.stop:
+                    try:
+                        await asyncio.wait_for(ws.recv(), 0.2)
+                    except TimeoutError:
+                        pass
+                    except websockets.ConnectionClosed:
+                        return
+
+        self.loop.run_until_complete(main())
+
+
+def measure_sessions(n: int) -> None:
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    app = build_app(server)
+    rss0 = rss_mib()
+    clients = []
+    try:
+        for _ in range(n):
+            clients.append(WsClient(server.get_port()))
+        end = time.monotonic() + 120
+        while len(app.viewers) < n and time.monotonic() < end:
+            time.sleep(0.1)
+        viewers = list(app.viewers.values())
+        for v in viewers:
+            v.session.wait_idle(60)
+        rss1 = rss_mib()
+        one = []
+        for k, v in enumerate(viewers):  # one at a time: a student moves beta
+            f0 = v.session.frames
             t0 = time.perf_counter()
-            handle.value = v
-            app.sim.wait_idle(30)
-            assert app.sim.frames > f0
-            times.append(time.perf_counter() - t0)
-        out[name] = times
-    return out
+            v.session.update_scene(**{"interfaces.beta": round(1.21 + 0.01 * (k % 30), 2)})
+            v.session.wait_idle(30)
+            assert v.session.frames > f0
+            one.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()  # all at once: the whole class moves beta together
+        done: list[float] = []
+        for v in viewers:
+            v.session.update_scene(**{"interfaces.beta": 1.45})
+        for v in viewers:
+            v.session.wait_idle(60)
+            done.append(time.perf_counter() - t0)
+        for v in viewers:  # and each runs 20 events
+            v.session.step(20)
+        for v in viewers:
+            v.session.wait_idle(60)
+        rss2 = rss_mib()
+        print(f"{len(viewers)} private sessions (real websocket clients), paper scene")
+        print(
+            f"  beta change -> new frame, one session at a time: median "
+            f"{1e3 * statistics.median(one):.0f} ms, max {1e3 * max(one):.0f} ms"
+        )
+        print(
+            f"  beta change in all {len(viewers)} at once: the last frame after "
+            f"{max(done):.2f} s (median {statistics.median(done):.2f} s)"
+        )
+        print(
+            f"  server RSS: {rss0:.0f} MiB before, {rss1:.0f} MiB with the sessions, "
+            f"{rss2:.0f} MiB after a rebuild and 20 events each"
+        )
+    finally:
+        for c in clients:
+            c.stop = True
+        app.close()
+        server.stop()
 
 
-def browser_part(app, cycles: int) -> dict[str, object]:
+def _status_box(page):
+    return page.locator("p").filter(has_text=" interfaces").first
+
+
+def _page(pw, tmp, url: str, timeout: float = 60000):
+    ctx = launch(pw, tmp)
+    page = ctx.pages[0] if ctx.pages else ctx.new_page()
+    t0 = time.perf_counter()
+    page.goto(url)
+    page.get_by_role("button", name="Step", exact=True).wait_for(timeout=timeout)
+    return ctx, page, t0
+
+
+def measure_browser(changes: int) -> None:
     from playwright.sync_api import sync_playwright
 
-    res: dict[str, object] = {}
-    with sync_playwright() as pw, tempfile.TemporaryDirectory() as tmp:
-        ctx = launch(pw, tmp, FLAGS)
-        page = ctx.pages[0] if ctx.pages else ctx.new_page()
-        page.goto(f"http://127.0.0.1:{app.server.get_port()}")
-        page.get_by_role("button", name="Step").wait_for(timeout=30000)
-        page.wait_for_timeout(1500)
-        box = page.locator(
-            "xpath=//label[text()='beta']/ancestor::div"
-            "[.//input[contains(@class,'mantine-NumberInput-input')]][1]"
-            "//input[contains(@class,'mantine-NumberInput-input')]"
-        ).first
-        lat = []
-        for v in [round(1.40 + 0.01 * k, 2) for k in range(9)]:  # not seen before
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    app = build_app(server)
+    try:
+        with sync_playwright() as pw, tempfile.TemporaryDirectory() as tmp:
+            ctx, page, _ = _page(pw, tmp, f"http://127.0.0.1:{server.get_port()}")
+            page.wait_for_timeout(1500)
+            v = next(iter(app.viewers.values()))
+            s = v.session
+            # updates shown while running at the default speed
             page.evaluate(WATCH)
-            box.fill(str(v))
-            box.press("Enter")
-            page.wait_for_function("() => window.__t2 !== null", timeout=10000)
-            t0, t2 = page.evaluate("() => [window.__t0, window.__t2]")
-            lat.append((t2 - t0) / 1000)
-            app.sim.wait_idle(10)
-        res["browser_latency_s"] = lat
-        # frames per second while running: a long run (to 30x the w at peak), 200 events/s
-        app.sim.update_scene(**{"run.w_max_over_peak": 30.0})
-        app.sim.set_speed(200)
-        app.sim.wait_idle(10)
-        page.evaluate(WATCH)
-        f0, t0 = app.sim.frames, time.perf_counter()
-        app.sim.run()
-        app.sim.wait_idle(120)
-        dt = time.perf_counter() - t0
-        times = page.evaluate("() => window.__times")
-        n_events = app.sim.info()["events"]
-        res["run_events"] = n_events
-        res["run_s"] = dt
-        res["server_fps"] = (app.sim.frames - f0) / dt
-        if len(times) > 2:
-            res["browser_fps"] = (len(times) - 1) / ((times[-1] - times[0]) / 1000)
-        # memory over a long session: new seed, run to the end, repeat
-        app.sim.set_speed(0)
-        heap = []
-        rss = []
-        for k in range(cycles):
-            app.panel.seed.value = (k + 1) % 7
-            app.sim.run()
-            app.sim.wait_idle(60)
-            if k in (0, cycles // 2, cycles - 1):
-                rss.append(rss_mib())
-                page.evaluate("() => window.gc()")
-                heap.append(page.evaluate("() => performance.memory.usedJSHeapSize") / 2**20)
-        res["rss_mib"] = rss
-        res["js_heap_mib"] = heap
-        res["frames_total"] = app.sim.frames
-        ctx.close()
-    return res
+            page.get_by_role("button", name="Run", exact=True).click()
+            s.wait_idle(120)
+            times = page.evaluate("() => window.__times")
+            n = len(times)
+            rate = (n - 1) / ((times[-1] - times[0]) / 1000) if n > 2 else float("nan")
+            print(
+                f"paper scene, default speed {s.speed:g} events/s: {n} distinct updates "
+                f"shown, {rate:.1f} per second"
+            )
+            page.get_by_role("button", name="Reset", exact=True).click()
+            s.wait_idle(10)
+            # each control: change -> new status on screen + 2 animation frames
+            boxes = {
+                "beta": (v.panel.inputs["interfaces.beta"], [1.21 + 0.01 * k for k in range(40)]),
+                "notch": (v.panel.inputs["notch.depth"], [2.0, 3.0, 4.5, 5.0] * 10),
+                "seed": (v.panel.seed, [str(k) for k in range(1, 41)]),
+                "gradation": (v.panel.gradation, ["fuller", "paper1987"] * 20),
+                "d_max": (v.panel.inputs["particles.d_max"], [1.4, 1.5, 1.7, 1.8] * 10),
+                "q": (v.panel.inputs["particles.q"], [0.4, 0.45, 0.55, 0.6] * 10),
+            }
+            for name, (handle, values) in boxes.items():
+                if name in ("d_max", "q"):
+                    v.panel.gradation.value = "fuller"
+                    s.wait_idle(30)
+                    page.wait_for_timeout(500)
+                lat = []
+                for val in values[:changes]:
+                    page.evaluate(WATCH)
+                    page.evaluate("() => { window.__t0 = performance.now(); }")
+                    t0 = page.evaluate("() => window.__t0")
+                    handle.value = round(val, 2) if isinstance(val, float) else val
+                    try:
+                        page.wait_for_function("() => window.__t2 !== null", timeout=10000)
+                    except Exception:
+                        lat.append(float("inf"))
+                        continue
+                    t2 = page.evaluate("() => window.__t2")
+                    lat.append((t2 - t0) / 1000)
+                    s.wait_idle(10)
+                print(
+                    f"  {name}: change -> on screen median {1e3 * statistics.median(lat):.0f} ms, "
+                    f"max {1e3 * max(lat):.0f} ms ({len(lat)} changes)"
+                )
+            ctx.close()
+    finally:
+        app.close()
+        server.stop()
+
+
+def measure_large(scene: str) -> None:
+    from playwright.sync_api import sync_playwright
+
+    t0 = time.perf_counter()
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    app = build_app(server, scene)
+    print(f"{scene}: built in {time.perf_counter() - t0:.1f} s")
+    try:
+        with sync_playwright() as pw, tempfile.TemporaryDirectory() as tmp:
+            ctx, page, t0 = _page(pw, tmp, f"http://127.0.0.1:{server.get_port()}", 120000)
+            page.wait_for_function(
+                """() => [...document.querySelectorAll('p')].some(
+                    e => /Event 0 of/.test(e.innerText))""",
+                timeout=120000,
+            )
+            v = next(iter(app.viewers.values()))
+            v.session.wait_idle(60)
+            # the first picture: the canvas shows cell colors
+            first = None
+            end = time.perf_counter() + 60
+            while time.perf_counter() < end:
+                img = _canvas(page)
+                if ((abs(img - [211, 202, 180]).max(axis=-1) < 30).mean()) > 0.05:
+                    first = time.perf_counter() - t0
+                    break
+            print(f"  first picture {first:.1f} s after the page was asked for")
+            page.evaluate(WATCH)
+            v.session.set_speed(0)
+            page.get_by_role("button", name="Run", exact=True).click()
+            page.wait_for_timeout(10000)
+            page.evaluate("() => { window.__t0 = performance.now(); }")
+            tp = page.evaluate("() => window.__t0")
+            page.get_by_role("button", name="Pause", exact=True).click()
+            page.wait_for_function(
+                """() => [...document.querySelectorAll('p')].some(
+                    e => /paused/.test(e.innerText))""",
+                timeout=60000,
+                polling="raf",
+            )
+            t_pause = page.evaluate("() => performance.now()")
+            times = page.evaluate("() => window.__times")
+            run = [t for t in times if t < tp]
+            rate = (len(run) - 1) / ((run[-1] - run[0]) / 1000) if len(run) > 2 else float("nan")
+            print(f"  running: {rate:.1f} distinct updates shown per second")
+            print(f"  Pause -> 'paused' on screen: {(t_pause - tp) / 1000:.2f} s")
+            ctx.close()
+    finally:
+        app.close()
+        server.stop()
+
+
+def _canvas(page):
+    import io
+
+    import imageio.v3 as iio
+    import numpy as np
+
+    c = page.locator("canvas")
+    sizes = [c.nth(k).evaluate("e => e.width * e.height") for k in range(c.count())]
+    png = c.nth(int(np.argmax(sizes))).screenshot()
+    return iio.imread(io.BytesIO(png))[..., :3].astype(int)
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m rigidint_app.measure", description=__doc__)
-    ap.add_argument("--cycles", type=int, default=100, help="long-session cycles (default 100)")
-    ap.add_argument("--no-browser", action="store_true", help="server-side numbers only")
+    sub = ap.add_subparsers(dest="what", required=True)
+    s = sub.add_parser("sessions", help="n private sessions on the server")
+    s.add_argument("-n", type=int, default=30)
+    b = sub.add_parser("browser", help="updates shown and control latency in the browser")
+    b.add_argument("--changes", type=int, default=20)
+    lg = sub.add_parser("large", help="a large scene in the browser")
+    lg.add_argument("scene", nargs="?", default="fuller_large")
     args = ap.parse_args(argv)
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    app = build_app(server, autorun=False)
-    app.sim.wait_idle(30)
-    try:
-        lat = server_latency(app)
-        for name, ts in lat.items():
-            print(
-                f"regenerate on {name}: median {1e3 * statistics.median(ts):.0f} ms, "
-                f"max {1e3 * max(ts):.0f} ms (server: change -> frame sent, {len(ts)} changes)"
-            )
-        if not args.no_browser:
-            res = browser_part(app, args.cycles)
-            bl = res["browser_latency_s"]
-            print(
-                f"regenerate on beta, in the browser: median {1e3 * statistics.median(bl):.0f} "
-                f"ms, max {1e3 * max(bl):.0f} ms (Enter -> new status + 2 animation frames)"
-            )
-            print(
-                f"running ({res['run_events']} events at 200 events/s, {res['run_s']:.1f} s): "
-                f"{res['server_fps']:.1f} frames/s sent, "
-                f"{res.get('browser_fps', float('nan')):.1f} frames/s received by the page"
-            )
-            print(
-                f"memory over {args.cycles} cycles (new seed + full run each): RSS "
-                + " -> ".join(f"{x:.0f}" for x in res["rss_mib"])
-                + " MiB; page JS heap "
-                + " -> ".join(f"{x:.1f}" for x in res["js_heap_mib"])
-                + f" MiB; {res['frames_total']} frames in all"
-            )
-    finally:
-        app.close()
-        server.stop()
+    if args.what == "sessions":
+        measure_sessions(args.n)
+    elif args.what == "browser":
+        measure_browser(args.changes)
+    else:
+        measure_large(args.scene)
     return 0
 
 

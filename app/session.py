@@ -101,7 +101,8 @@ class Session:
         speed: float = 20.0,
         autorun: bool = False,
     ):
-        self.fps = fps
+        self.fps = fps  # frames per second at most (small specimens)
+        self.frame_fps = fps  # this specimen's: fewer for a large one (see frame_rate)
         self._cv = threading.Condition()
         # -- guarded by _cv (written by callbacks and the worker) ---------------------------
         self._scene = scene  # the scene on screen (last one that built)
@@ -349,7 +350,7 @@ class Session:
                         dirty = True
                         next_step = max(next_step + 1.0 / speed, now - 0.1)
                 else:  # as fast as it goes until the next frame is due
-                    deadline = max(next_frame, now + 0.5 / self.fps)
+                    deadline = max(next_frame, now + 0.5 / self.frame_fps)
                     while time.perf_counter() < deadline and self._pending is None:
                         if not self._step(sim):
                             break
@@ -362,7 +363,7 @@ class Session:
             live = running and not sim.finished
             if dirty and (not live or now >= next_frame):
                 self._draw(sim)
-                next_frame = now + 1.0 / self.fps
+                next_frame = now + 1.0 / self.frame_fps
                 dirty = False
             self._publish(seq, sim, done=not dirty)
             if live or dirty:
@@ -431,6 +432,7 @@ class Session:
 
     def _set(self, sim: Simulation) -> None:
         self._sim = sim
+        self.frame_fps = frame_rate(self.fps, sim.specimen.m)
         self._generation += 1
         with self._cv:
             if self._shown is not None:
@@ -537,6 +539,17 @@ class Session:
             if done:
                 self._done = max(self._done, seq)
             self._cv.notify_all()
+
+
+FRAME_INTERFACES = 4000.0  # interfaces a browser redraws fps times a second at full rate
+MIN_FPS = 5.0
+
+
+def frame_rate(fps: float, m: int) -> float:
+    """Frames per second for a specimen of m interfaces: ``fps`` up to FRAME_INTERFACES
+    interfaces, then fewer (never under MIN_FPS), so that a software-rendered browser keeps up
+    with a large specimen instead of queueing frames (a 24k-interface scene: 5 /s)."""
+    return float(min(fps, max(MIN_FPS, fps * FRAME_INTERFACES / max(m, 1))))
 
 
 def _closing(e: Exception) -> bool:

@@ -388,6 +388,10 @@ def test_private_sessions_are_separate():
 
 
 def test_helpers():
+    from rigidint_app.session import MIN_FPS, frame_rate
+
+    assert frame_rate(30.0, 611) == 30.0 and frame_rate(30.0, 24400) == MIN_FPS
+    assert frame_rate(30.0, 8000) == 15.0
     assert nice_ceiling(1432 * 1.05) == 2000.0 and nice_ceiling(0.0) == 1.0
     assert nice_ceiling(3.0) == 3.0 and nice_ceiling(0.051) == 0.075
     # the fitted field of view shows the whole specimen, whatever the window's shape
