@@ -24,6 +24,9 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], Any]]] = {
         "width": ((*_NUM, str), "auto"),
         "height": (_NUM, 16.0),
         "thickness": (_NUM, 1.0),
+        "boundary": ((str,), "particles"),
+        "boundary_strength": (_NUM, 1.0),
+        "bonded_layer": (_NUM, 0.0),
     },
     "material": {"E": (_NUM, 2.84e6), "G": (_NUM, 1.42e6), "ft": (_NUM, 355.0)},
     "interfaces": {"beta": (_NUM, 1.2)},
@@ -292,6 +295,15 @@ def _check_ranges(v: dict[str, dict[str, Any]], base: Path) -> None:
         _positive("specimen.width", s["width"])
     _positive("specimen.height", s["height"])
     _positive("specimen.thickness", s["thickness"])
+    if s["boundary"] not in ("particles", "interfaces"):
+        raise RigidintError(
+            f"specimen.boundary: {s['boundary']!r} unknown (particles or interfaces)"
+        )
+    _positive("specimen.boundary_strength", s["boundary_strength"])
+    if s["bonded_layer"] < 0:
+        raise RigidintError(
+            f"specimen.bonded_layer: must be >= 0 (0: none), got {s['bonded_layer']}"
+        )
     for k in ("E", "G", "ft"):
         _positive(f"material.{k}", m[k])
     if not v["interfaces"]["beta"] > 1:

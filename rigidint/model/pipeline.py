@@ -29,6 +29,9 @@ STAGE_OF = {
     "specimen.width": "packing",
     "specimen.height": "packing",
     "specimen.thickness": "specimen",
+    "specimen.boundary": "specimen",
+    "specimen.boundary_strength": "specimen",
+    "specimen.bonded_layer": "specimen",
     "particles": "packing",
     "interfaces": "network",
     "notch": "specimen",
@@ -97,6 +100,9 @@ class SpecimenParams:
     notch: Notch
     thickness: float  # in
     supports: tuple[Support, ...] = TENSION
+    boundary: str = "particles"  # "particles" or "interfaces" (boundary.py)
+    boundary_strength: float = 1.0  # R_v factor of boundary interfaces
+    bonded_layer: float = 0.0  # in: interfaces this close to a loaded/supported region never crack
 
     @classmethod
     def from_scene(cls, scene: Scene) -> SpecimenParams:
@@ -117,16 +123,28 @@ class SpecimenParams:
             )
             for e in scene["supports"]
         )
+        s = scene["specimen"]
         return cls(
             Material(m["E"], m["G"], m["ft"]),
             notch,
-            scene["specimen"]["thickness"],
+            s["thickness"],
             sups or TENSION,
+            s["boundary"],
+            s["boundary_strength"],
+            s["bonded_layer"],
         )
 
     def build(self, packing: Packing, network: Network) -> Specimen:
         return build_specimen(
-            packing, network, self.material, self.notch, self.thickness, self.supports
+            packing,
+            network,
+            self.material,
+            self.notch,
+            self.thickness,
+            self.supports,
+            self.boundary,
+            self.boundary_strength,
+            self.bonded_layer,
         )
 
 

@@ -2,6 +2,10 @@
 
 MODEL.md: bottom particles (influence circle crosses y = 0) have u_y = 0, top particles (crossing
 y = H) have u_y = w, u_x = 0 at the anchor (the leftmost kept bottom particle); rotations free.
+That is ``boundary = "particles"``, the paper's first way. With ``boundary = "interfaces"`` (the
+paper's second way, boundary.py) the displacements of an edge region are prescribed at the centers
+of boundary interfaces on the edge instead, which are point particles appended after the discs.
+``bonded_layer`` makes the interfaces near a loaded or supported region unbreakable (R_v = inf).
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from ..errors import RigidintError
+from .boundary import EDGES, boundary_interfaces, edge_distance, with_boundary
 from .network import Network
 from .packing import Packing
 
@@ -58,7 +63,9 @@ class Notch:
 
 #: what a support does to one DOF component
 FREE, FIXED, LOAD, NEG_LOAD = "free", "fixed", "load", "-load"
-EDGES = ("bottom", "top", "left", "right")
+#: where the displacements are prescribed (paper, before the algorithm): at the centers of the
+#: particles whose influence circle crosses the edge, or at boundary interface centers on it
+BOUNDARIES = ("particles", "interfaces")
 
 
 @dataclass(frozen=True)
@@ -74,6 +81,21 @@ class Support:
     uy: str = FREE
     rotation: str = FREE
     anchor: bool = False
+
+    @property
+    def acts(self) -> bool:
+        """Whether the support prescribes anything (a loaded or supported region)."""
+        return self.anchor or any(c != FREE for c in (self.ux, self.uy, self.rotation))
+
+    def distance(self, points: np.ndarray, width: float, height: float) -> np.ndarray:
+        """(n,) in: distance of ``points`` (n, 2) from the region (its edge line, or its box;
+        0 inside the box)."""
+        if isinstance(self.region, str):
+            return np.abs(edge_distance(points, self.region, width, height))
+        x0, y0, x1, y1 = self.region
+        dx = np.maximum(np.maximum(x0 - points[:, 0], points[:, 0] - x1), 0.0)
+        dy = np.maximum(np.maximum(y0 - points[:, 1], points[:, 1] - y1), 0.0)
+        return np.hypot(dx, dy)
 
     def members(self, packing: Packing, R: np.ndarray) -> np.ndarray:
         x, y = packing.x[:, 0], packing.x[:, 1]
@@ -120,6 +142,10 @@ class Specimen:
     loaded_dofs: np.ndarray  # (nl,) int64: DOFs prescribed to load_sign * w
     load_sign: np.ndarray  # (nl,) float64: +1 or -1
     supports: tuple[Support, ...] = TENSION
+    boundary: str = "particles"  # where the displacements are prescribed (BOUNDARIES)
+    #: discs are particles 0..n_discs-1; n_discs..N-1 are the centers of boundary interfaces
+    #: (point particles of radius 0, boundary.py); -1: all particles are discs
+    n_discs: int = -1
 
     def free_mask(self, active: np.ndarray, anchors: np.ndarray) -> np.ndarray:
         """(3N,) bool: DOFs solved for, given the active particles and extra u_x anchors."""
@@ -152,11 +178,28 @@ class Specimen:
 
     @property
     def n_generated(self) -> int:
-        return self.packing.n
+        """Discs generated (boundary-interface points not counted)."""
+        return self.packing.n if self.n_discs < 0 else self.n_discs
 
     @property
     def n_kept(self) -> int:
-        return int(self.kept.sum())
+        """Discs that carry load."""
+        return int(self.kept[: self.n_generated].sum())
+
+    @cached_property
+    def is_point(self) -> np.ndarray:
+        """(N,) bool: particles that are boundary-interface centers, not discs."""
+        return np.arange(self.packing.n) >= self.n_generated
+
+    @cached_property
+    def is_boundary(self) -> np.ndarray:
+        """(m,) bool: boundary interfaces (a disc against a point on a loaded/supported edge)."""
+        return self.is_point[self.j]
+
+    @property
+    def bonded(self) -> np.ndarray:
+        """(m,) bool: interfaces that never crack (``bonded_layer``: infinite strength)."""
+        return ~np.isfinite(self.strength)
 
 
 def notch_cut(packing: Packing, network: Network, notch: Notch) -> np.ndarray:
@@ -186,10 +229,29 @@ def build_specimen(
     notch: Notch,
     thickness: float = 1.0,
     supports: tuple[Support, ...] = TENSION,
+    boundary: str = "particles",
+    boundary_strength: float = 1.0,
+    bonded_layer: float = 0.0,
 ) -> Specimen:
+    """The specimen over ``packing`` and ``network``; see the module docstring and boundary.py.
+
+    boundary: "particles" (MODEL.md) or "interfaces" (edge regions get boundary interfaces, the
+    displacement prescribed at their centers; box regions still prescribe the particles whose
+    centers lie in them). boundary_strength scales R_v of the boundary interfaces.
+    bonded_layer (in): interfaces whose centers lie within this distance of a loaded or supported
+    region (its edge line, or its box) never crack (their R_v is infinite).
+    """
     H, W = packing.height, packing.width
     if not (np.isfinite(thickness) and thickness > 0):
         raise RigidintError(f"specimen.thickness: must be > 0, got {thickness}")
+    if boundary not in BOUNDARIES:
+        raise RigidintError(
+            f"specimen.boundary: {boundary!r} unknown (one of: {', '.join(BOUNDARIES)})"
+        )
+    if not (np.isfinite(boundary_strength) and boundary_strength > 0):
+        raise RigidintError(f"specimen.boundary_strength: must be > 0, got {boundary_strength}")
+    if not (np.isfinite(bonded_layer) and bonded_layer >= 0):
+        raise RigidintError(f"specimen.bonded_layer: must be >= 0 (0: none), got {bonded_layer}")
     across = H if notch.edge == "bottom" else W
     if not (np.isfinite(notch.depth) and 0 <= notch.depth < across):
         side = "height" if notch.edge == "bottom" else "width"
@@ -204,41 +266,73 @@ def build_specimen(
         yn = notch.level(H)
         if not (np.isfinite(yn) and 0 < yn < H):
             raise RigidintError(f"notch.y: must be inside (0, height = {H:.4g}), got {yn}")
+    n_discs = packing.n
+    discs = packing
     R = network.beta * packing.r
+    on_edge = boundary == "interfaces"
+    if on_edge:
+        for k, sup in enumerate(supports):
+            if isinstance(sup.region, str) and sup.rotation != FREE:
+                raise RigidintError(
+                    f"supports[{k}].rotation: {sup.rotation!r} on an edge with boundary = "
+                    '"interfaces": the displacement is prescribed at interface centers, '
+                    'points without a rotation; use "free" or boundary = "particles"'
+                )
+        edges = tuple(e for e in EDGES if any(s.region == e and s.acts for s in supports))
+        bnd = boundary_interfaces(packing, network.beta, edges)
+        packing, network = with_boundary(packing, network, bnd)
     n = packing.n
+    point = np.arange(n) >= n_discs
     # per particle and component: 0 free, 1 fixed, +-2 loaded (sign of w)
     code = np.zeros((n, 3), np.int8)
     anchor_region = np.zeros(n, bool)
     for k, sup in enumerate(supports):
-        mem = sup.members(packing, R)
+        if on_edge and isinstance(sup.region, str):
+            mem = np.zeros(n, bool)
+            mem[n_discs:] = bnd.edge == EDGES.index(sup.region)
+        else:
+            mem = np.zeros(n, bool)
+            mem[:n_discs] = sup.members(discs, R)
         for c, what in enumerate((sup.ux, sup.uy, sup.rotation)):
             if what == FREE:
                 continue
             val = {FIXED: 1, LOAD: 2, NEG_LOAD: -2}[what]
             clash = mem & (code[:, c] != 0) & (code[:, c] != val)
             if clash.any():
+                p = int(np.argmax(clash))
                 raise RigidintError(
-                    f"supports[{k}]: particle {int(np.argmax(clash))} gets two different "
-                    f"conditions on {('ux', 'uy', 'rotation')[c]} (regions overlap)"
+                    f"supports[{k}]: particle {p} gets two different conditions on "
+                    f"{('ux', 'uy', 'rotation')[c]} (regions overlap, or the particle reaches "
+                    "two edges: the specimen is too small for its particles)"
                 )
             code[mem, c] = val
         if sup.anchor:
             anchor_region |= mem
-    is_bottom = np.any(code == 1, axis=1)  # supported
-    is_top = np.any(np.abs(code) == 2, axis=1)  # loaded
+    # a particle with a loaded component is loaded (the load path's end), even where other
+    # components are held (a clamped grip: u_x fixed, u_y = w); supported: held, not loaded
+    is_top = np.any(np.abs(code) == 2, axis=1)
+    is_bottom = np.any(code == 1, axis=1) & ~is_top
     if not anchor_region.any() and not np.any(code[:, 0] != 0):
         anchor_region = is_bottom
     cut = notch_cut(packing, network, notch)
     alive = ~cut
     kept = np.ones(n, bool)
-    # remove, repeatedly, every particle with fewer than 2 interfaces
+    # remove, repeatedly, every disc with fewer than 2 interfaces to other discs (a boundary
+    # interface is a roller or a hinge to the edge: a disc hanging on it and on one more
+    # interface is a mechanism or a two-force member, as a lone edge disc is with particles)
+    disc_pair = ~point[network.j]
     while True:
-        e = alive & kept[network.i] & kept[network.j]
+        e = alive & disc_pair & kept[network.i] & kept[network.j]
         deg = np.bincount(network.i[e], minlength=n) + np.bincount(network.j[e], minlength=n)
-        drop = kept & (deg < 2)
+        drop = kept & ~point & (deg < 2)
         if not drop.any():
             break
         kept &= ~drop
+    # a point stays with its disc, unless the notch cuts their interface
+    has = np.zeros(n, bool)
+    b = alive & point[network.j] & kept[network.i]
+    has[network.j[b]] = True
+    kept &= ~point | has
     e = alive & kept[network.i] & kept[network.j]
     bottoms = np.flatnonzero(kept & (anchor_region | is_bottom))
     if not np.any(kept & is_bottom):
@@ -255,19 +349,24 @@ def build_specimen(
             "specimen: no load path: no particle connected to the supports is loaded "
             "(raise interfaces.beta or make the packing denser)"
         )
-    if np.any(kept & is_top & is_bottom):
-        k = int(np.flatnonzero(kept & is_top & is_bottom)[0])
-        raise RigidintError(
-            f"specimen.height: particle {k} is both supported and loaded (e.g. it reaches the "
-            "top and the bottom edge): the specimen is too small for its particles"
-        )
     code[~kept] = 0
     code[anchor, 0] = code[anchor, 0] or 1
+    code[kept & point, 2] = 1  # a point's rotation acts on nothing (a_j = 0): hold it
     flat = code.reshape(-1)
     exist = alive & kept[network.i] & kept[network.j]
     nid = np.flatnonzero(exist)
     A = network.A[nid] * thickness
     h = network.h[nid]
+    strength = material.ft * A
+    if on_edge:
+        strength = np.where(point[network.j[nid]], boundary_strength * strength, strength)
+    if bonded_layer > 0:
+        c = network.c[nid]
+        near = np.zeros(len(nid), bool)
+        for sup in supports:
+            if sup.acts:
+                near |= sup.distance(c, W, H) < bonded_layer
+        strength = np.where(near, np.inf, strength)
     return Specimen(
         packing=packing,
         network=network,
@@ -279,7 +378,7 @@ def build_specimen(
         network_id=nid,
         kn=material.E * A / h,
         kt=material.G * A / h,
-        strength=material.ft * A,
+        strength=strength,
         bottom=np.flatnonzero(kept & is_bottom),
         top=np.flatnonzero(kept & is_top),
         anchor=anchor,
@@ -287,4 +386,6 @@ def build_specimen(
         loaded_dofs=np.flatnonzero(np.abs(flat) == 2),
         load_sign=np.sign(flat[np.abs(flat) == 2]).astype(np.float64),
         supports=tuple(supports),
+        boundary=boundary,
+        n_discs=n_discs if on_edge else -1,
     )

@@ -43,7 +43,8 @@ class Rigidity:
         p = self.inc_p
         e = self.inc_e
         arm = c[e] - x[p]
-        perp = np.column_stack([-arm[:, 1], arm[:, 0]]) / r[p][:, None]
+        # a point particle (r = 0: a boundary interface's center) has arm 0: any scale will do
+        perp = np.column_stack([-arm[:, 1], arm[:, 0]]) / np.where(r[p] > 0, r[p], 1.0)[:, None]
         self.row_n = np.column_stack([n[e], np.einsum("ij,ij->i", n[e], perp)])
         self.row_t = np.column_stack([t[e], np.einsum("ij,ij->i", t[e], perp)])
         bc = np.zeros((N, 3, 3))
