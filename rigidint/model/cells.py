@@ -40,6 +40,9 @@ def particle_cells(spec: Specimen, particles: np.ndarray | None = None) -> list[
     neg[owner[offset <= 0]] = True
     polar &= ~neg[ids]
     for k in np.flatnonzero(~polar).tolist():
+        if R[ids[k]] == 0:  # a point (a boundary interface's center): no cell
+            out[k] = np.zeros((0, 2))
+            continue
         out[k] = _clip_cell(p.x[ids[k]], R[ids[k]], normal, offset, ptr, ids[k])
     # particles of equal degree together: no padding, arrays of a few MB at a time
     for d in np.unique(deg[ids[polar]]):
