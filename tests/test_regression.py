@@ -1,0 +1,156 @@
+"""Pinned regression values: every gallery scene at seed 0, as the model gives them today.
+
+An unintended change of the model (packing, network, specimen, engine, stop rules) fails here.
+Change a pinned value only on purpose, with a note in the commit saying why. Floats to 1e-9
+relative (the engines agree to about 1e-13); counts exactly. fuller_large (9,635 discs) is pinned
+over its first 100 events here and to its stop in the slow set.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+import rigidint
+
+REL = 1e-9
+
+PINS = {
+    "beta_dense": dict(
+        generated=264,
+        kept=263,
+        interfaces=702,
+        cut_by_notch=8,
+        events=195,
+        cracked=195,
+        left=0,
+        P_peak=3028.9626864753027,
+        w_peak=5.993604579693585e-05,
+        W_f=0.15989954441413634,
+        stop="w_max",
+    ),
+    "beta_sparse": dict(
+        generated=264,
+        kept=262,
+        interfaces=529,
+        cut_by_notch=6,
+        events=21,
+        cracked=21,
+        left=0,
+        P_peak=223.41104397323537,
+        w_peak=2.874986033700479e-05,
+        W_f=0.0021186577664209162,
+        stop="w_max",
+    ),
+    "fuller_large": dict(
+        generated=9635,
+        kept=9633,
+        interfaces=24400,
+        cut_by_notch=46,
+        events=100,
+        cracked=100,
+        left=0,
+        P_peak=3210.838109451816,
+        w_peak=6.576160803413573e-05,
+        W_f=0.0032473091234507786,
+        stop="max_events",
+    ),
+    "lattice": dict(
+        generated=295,
+        kept=295,
+        interfaces=816,
+        cut_by_notch=0,
+        events=156,
+        cracked=608,
+        left=0,
+        P_peak=4826.668906627055,
+        w_peak=0.00024843321462786165,
+        W_f=0.6469576724911944,
+        stop="w_max",
+    ),
+    "paper1987": dict(
+        generated=264,
+        kept=262,
+        interfaces=611,
+        cut_by_notch=7,
+        events=102,
+        cracked=102,
+        left=0,
+        P_peak=1832.7369346503954,
+        w_peak=4.242765047113874e-05,
+        W_f=0.03839389595764703,
+        stop="w_max",
+    ),
+    "tension_unnotched": dict(
+        generated=264,
+        kept=262,
+        interfaces=618,
+        cut_by_notch=0,
+        events=155,
+        cracked=155,
+        left=0,
+        P_peak=2198.6396996285484,
+        w_peak=4.7271007600403205e-05,
+        W_f=0.0636570137674037,
+        stop="w_max",
+    ),
+    "three_point_bending": dict(
+        generated=1478,
+        kept=1477,
+        interfaces=3516,
+        cut_by_notch=5,
+        events=109,
+        cracked=109,
+        left=0,
+        P_peak=230.024292032954,
+        w_peak=8.140357312361957e-05,
+        W_f=0.007084511738059071,
+        stop="w_max",
+    ),
+}
+#: fuller_large to its own stop (w_max_over_peak = 4): about 2 minutes here
+FULLER_LARGE_TO_STOP = dict(events=2716, P_peak=3548.73, w_peak=8.30751e-05)
+
+
+def _measure(name: str, overrides: dict | None = None) -> dict:
+    sim = rigidint.Simulation(rigidint.load_scene(name, overrides))
+    sim.run()
+    s = sim.summary()
+    c = s["counts"]
+    return dict(
+        generated=c["generated"],
+        kept=c["kept"],
+        interfaces=c["interfaces"],
+        cut_by_notch=c["cut_by_notch"],
+        events=c["events"],
+        cracked=c["cracked"],
+        left=c["left"],
+        P_peak=s["peak"]["P"],
+        w_peak=s["peak"]["w"],
+        W_f=s["final"]["W_f"],
+        stop=s["stop_reason"],
+    )
+
+
+def test_every_gallery_scene_is_pinned():
+    assert set(PINS) == set(rigidint.scenes())
+
+
+@pytest.mark.parametrize("name", sorted(PINS))
+def test_gallery_scene_at_seed_0_matches_its_pinned_values(name):
+    overrides = {"run.max_events": 100} if name == "fuller_large" else None
+    got, want = _measure(name, overrides), PINS[name]
+    for key, value in want.items():
+        if isinstance(value, float):
+            assert math.isclose(got[key], value, rel_tol=REL), (key, got[key], value)
+        else:
+            assert got[key] == value, (key, got[key], value)
+
+
+@pytest.mark.slow
+def test_fuller_large_to_its_stop():
+    got = _measure("fuller_large")
+    assert got["events"] == FULLER_LARGE_TO_STOP["events"]
+    assert math.isclose(got["P_peak"], FULLER_LARGE_TO_STOP["P_peak"], rel_tol=1e-6)
+    assert math.isclose(got["w_peak"], FULLER_LARGE_TO_STOP["w_peak"], rel_tol=1e-6)
