@@ -69,12 +69,13 @@ REGIONS = ("bottom", "top", "left", "right")
 class Scene:
     """Validated scene: ``values[table][key]`` with defaults filled in; paths resolved."""
 
-    values: dict[str, dict[str, Any]] = field(default_factory=dict)
+    #: table -> key -> value, and "supports" -> the list of [[supports]] tables
+    values: dict[str, Any] = field(default_factory=dict)
     title: str = ""
     description: str = ""
     source: str = ""  # the scene file, or "" for a scene built in code
 
-    def __getitem__(self, table: str) -> dict[str, Any]:
+    def __getitem__(self, table: str) -> Any:
         return self.values[table]
 
     def get(self, dotted: str) -> Any:
@@ -182,8 +183,8 @@ def parse_value(text: str) -> Any:
         return text
 
 
-def _validate(raw: dict[str, Any], base: Path) -> dict[str, dict[str, Any]]:
-    out: dict[str, dict[str, Any]] = {}
+def _validate(raw: dict[str, Any], base: Path) -> dict[str, Any]:
+    out: dict[str, Any] = {}
     for t in raw:
         if t not in SCHEMA and t != "supports":
             raise RigidintError(f"scene: unknown table [{t}] (tables: {', '.join(SCHEMA)})")

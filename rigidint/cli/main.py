@@ -13,6 +13,7 @@ import os
 # one BLAS thread: the per-event dense products are small, and threads oversubscribe 2 cores
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import sys
+from typing import NoReturn
 
 from .. import __version__
 from ..errors import RigidintError
@@ -30,7 +31,7 @@ COMMANDS = {
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2, no usage dump
+    def error(self, message: str) -> NoReturn:  # one line, exit 2, no usage dump
         print(f"rigidint: error: {message}", file=sys.stderr)
         sys.exit(2)
 
