@@ -12,6 +12,7 @@ ORDER = ("packing", "network", "specimen", "run", "output")
 #: a valid other value for keys whose change is not a plain numeric nudge
 OTHER = {
     "specimen.width": 20.0,
+    "specimen.boundary": "interfaces",
     "notch.y": 5.0,
     "notch.x": 5.0,
     "notch.edge": "bottom",

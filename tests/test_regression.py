@@ -82,6 +82,21 @@ PINS = {
         W_f=0.03839389595764703,
         stop="w_max",
     ),
+    # boundary = "interfaces", bonded_layer = 1.6, gaps 0.05-0.1 (issue 13); interfaces counts
+    # the boundary interfaces too
+    "paper1987_grips": dict(
+        generated=264,
+        kept=263,
+        interfaces=631,
+        cut_by_notch=6,
+        events=120,
+        cracked=120,
+        left=0,
+        P_peak=1904.351478649796,
+        w_peak=7.077627752294595e-05,
+        W_f=0.057339560992369136,
+        stop="w_max",
+    ),
     "tension_unnotched": dict(
         generated=264,
         kept=262,

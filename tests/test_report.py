@@ -13,7 +13,14 @@ from helpers import lattice_specimen
 
 from rigidint.cli.main import main
 from rigidint.solve.events import Event
-from rigidint.studies.fpz import cracks_to_separate, nan_stats, process_zone
+from rigidint.studies.fpz import (
+    count_band,
+    crack_energies,
+    cracks_to_separate,
+    energy_band,
+    nan_stats,
+    process_zone,
+)
 from rigidint.studies.instants import pick_instants
 from rigidint.studies.report import FIGURES, parse_seeds
 
@@ -21,6 +28,15 @@ pytest.importorskip("matplotlib")
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 PAPER = SCENES / "paper1987.toml"
+
+
+@pytest.fixture(scope="module")
+def paper_run():
+    import rigidint
+
+    sim = rigidint.Simulation(rigidint.load_scene("paper1987"))
+    sim.run()
+    return sim.specimen, sim.engine
 
 
 def test_report_writes_every_figure_small(tmp_path, capsys):
@@ -69,7 +85,8 @@ def test_report_over_seeds_writes_the_study(tmp_path):
     assert s["seeds"] == [0, 1, 2]
     assert (out / "fig9.png").exists()
     assert all(float(v) == float(v) or v == "nan" for r in rows[1:] for v in r.split(","))
-    w5 = [float(r.split(",")[-1]) for r in rows[1:]]
+    col = rows[0].split(",").index("width5_dmax")
+    w5 = [float(r.split(",")[col]) for r in rows[1:]]
     assert s["width_dmax_mean"][4] == pytest.approx(np.mean(w5))
     assert s["width_dmax_std"][4] == pytest.approx(np.std(w5, ddof=1))
 
@@ -148,9 +165,9 @@ def _band(b, n=101, theta=0.0, origin=(3.0, 5.0)):
 
 
 @pytest.mark.parametrize("theta", [0.0, 0.3, -1.1])
-def test_fpz_width_of_an_even_band(theta):
+def test_count_band_of_an_even_band(theta):
     c, e = _band(2.0, theta=theta)
-    z = process_zone(c, d_max=0.5, along=tuple(e))
+    z = count_band(c, d_max=0.5, along=tuple(e))
     # 91 of 101 evenly spaced offsets span 90 gaps of b / 100: exactly 0.9 b
     assert z.n == 101 and z.width == pytest.approx(1.8, rel=1e-9)
     assert z.width_dmax == pytest.approx(3.6, rel=1e-9)
@@ -158,7 +175,7 @@ def test_fpz_width_of_an_even_band(theta):
     assert z.band[1] - z.band[0] == pytest.approx(z.width)
 
 
-def test_fpz_width_ignores_the_scattered_tenth():
+def test_count_band_ignores_the_scattered_tenth():
     rng = np.random.default_rng(7)
     n_in, n_out, b = 1800, 200, 3.0
     x = rng.uniform(0, 20, n_in + n_out)
@@ -168,15 +185,76 @@ def test_fpz_width_ignores_the_scattered_tenth():
             8 + np.where(np.arange(n_out) % 2, 1, -1) * rng.uniform(4, 7, n_out),  # far away
         ]
     )
-    z = process_zone(np.column_stack([x, y]), d_max=1.5)
+    z = count_band(np.column_stack([x, y]), d_max=1.5)
     # sampling error of the 90 % shortest interval of 2000 points: well under 5 %
     assert z.width == pytest.approx(b, rel=0.05)
     assert z.width_dmax == pytest.approx(2.0, rel=0.05)
 
 
 def test_fpz_needs_enough_cracks():
-    z = process_zone(np.zeros((4, 2)), d_max=1.0)
+    z = count_band(np.zeros((4, 2)), d_max=1.0)
     assert math.isnan(z.width) and math.isnan(z.width_dmax)
+    z = energy_band(np.zeros((4, 2)), np.ones(4), d_max=1.0)
+    assert math.isnan(z.width) and z.n == 4
+
+
+def _grid_band(b=2.0, length=20.0, nx=41, ny=21, y0=8.0):
+    """Centers on a grid: nx positions along x, ny offsets evenly over [y0 - b/2, y0 + b/2]."""
+    x, y = np.meshgrid(np.linspace(0, length, nx), y0 + np.linspace(-b / 2, b / 2, ny))
+    return np.column_stack([x.ravel(), y.ravel()])
+
+
+def test_energy_band_of_an_even_band():
+    c = _grid_band()
+    z = energy_band(c, np.ones(len(c)), d_max=0.5)
+    # every bin holds the same 21 offsets: the median path is the band's middle line, and 90 %
+    # of equal energies is 19 of the 21 rows (18.9 rounded up): 18 gaps of b / 20
+    assert np.allclose(z.path[:, 1], 8.0, atol=1e-12)
+    assert z.width == pytest.approx(18 * 2.0 / 20, rel=1e-12)
+    assert z.width_dmax == pytest.approx(z.width / 0.5)
+    assert z.energy == pytest.approx(len(c))
+
+
+def test_energy_band_is_not_pulled_by_stray_cracks():
+    c = _grid_band()
+    e = np.ones(len(c))
+    rng = np.random.default_rng(3)
+    stray = np.column_stack([rng.uniform(0, 20, 150), rng.choice([1.0, 15.0], 150)])
+    # 150 stray cracks far above and below (14 % of the cracks), with 5 % of the energy in all
+    es = np.full(150, 0.05 * e.sum() / 150)
+    z = energy_band(np.vstack([c, stray]), np.concatenate([e, es]), d_max=0.5)
+    # a stray crack moves a median by at most one row of the band (0.1 in), never toward itself
+    assert np.all(np.abs(z.path[:, 1] - 8.0) <= 0.1 + 1e-12)
+    # 90 % of the larger total: 19.95 rows' worth of the band, so 20 of its 21 rows
+    assert 18 * 0.1 - 1e-12 <= z.width <= 20 * 0.1 + 1e-12
+    # the count band (over 10 % of the cracks by number) opens wide over the same cracks
+    assert count_band(np.vstack([c, stray]), d_max=0.5).width > 3 * z.width
+
+
+def test_energy_band_follows_a_bent_crack():
+    # a crack that steps up by 6 in halfway: the median path follows it, a single line cannot
+    c = _grid_band(length=20.0)
+    c[:, 1] += np.where(c[:, 0] > 10.0, 6.0, 0.0)
+    z = energy_band(c, np.ones(len(c)), d_max=1.0)
+    # the path cuts the corner over one bin (3 of 41 columns off it): at most the band's own 2 in
+    assert 1.8 - 1e-12 <= z.width <= 2.0 + 1e-12
+    assert count_band(c, d_max=1.0).width > 2 * z.width
+
+
+def test_crack_energies_share_the_post_peak_releases(paper_run):
+    spec, eng = paper_run
+    hist = eng.history
+    e = crack_energies(spec, hist)
+    P_max = max(ev.P_peak for ev in hist)
+    k1 = next(ev.index for ev in hist if ev.P_peak == P_max)
+    post = sum(ev.w * (ev.P_peak - ev.P_after) / 2 for ev in hist[k1 - 1 :])
+    assert e.sum() == pytest.approx(post, rel=1e-12)
+    pre = [i for ev in hist[: k1 - 1] for i in ev.cracked]
+    assert np.all(e[pre] == 0)
+    assert np.all(e[[i for ev in hist[k1 - 1 :] for i in ev.cracked]] > 0)
+    z = process_zone(spec, hist, 1.6)
+    assert z.n == np.count_nonzero(e) and z.energy == pytest.approx(post, rel=1e-12)
+    assert 0 < z.width_dmax < spec.packing.height / 1.6
 
 
 def test_nan_stats():

@@ -7,8 +7,9 @@ import time
 
 from ..errors import RigidintError
 from ..io.outputs import OutputDir
-from ..studies.fpz import seed_study
-from ..studies.report import FIG_DPI, SEED_FRACTIONS, _f, parse_seeds, run, write_report
+from ..studies.fpz import FRACTIONS, seed_study
+from ..studies.report import FIG_DPI, parse_seeds, run, write_report
+from ..studies.report.markdown import _f
 from .args import load, scene_args
 
 
@@ -39,7 +40,7 @@ def main(args: argparse.Namespace) -> int:
     out = OutputDir(args.out)
     try:
         res = run(scene)
-        study = seed_study(scene, seeds, SEED_FRACTIONS) if seeds else None
+        study = seed_study(scene, seeds, FRACTIONS) if seeds else None
         num = write_report(res, out, study, args.dpi)
     except BaseException:
         out.discard()

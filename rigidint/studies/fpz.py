@@ -1,17 +1,25 @@
-"""The fracture process zone: how wide the band of cracked interfaces is (paper Fig. 8).
+"""The fracture process zone: how wide the band of microcracks is (paper Fig. 8).
 
-Definition (used by the report and the docs):
+The measure (``process_zone``, used by ``rigidint report`` and ``rigidint sweep``):
 
-1. The **mean crack path** is the least-squares line through the centers ``c`` of the cracked
-   interfaces, fitted as the offset across the crack against the position along it:
-   ``y = a + b x`` for a crack that runs along x (the tension specimens, load along y).
-2. Each cracked interface has its **offset**: its signed distance from that line, measured
-   perpendicular to the line.
-3. The **width** is the shortest interval of offsets that holds ``fraction`` (default 90 %) of the
-   cracked interfaces, i.e. ``ceil(0.9 n)`` of them, in inches and in units of ``d_max`` (the
-   largest aggregate size). The 10 % left out are the isolated cracks far from the band.
+1. **Energy per crack.** Each event k releases the energy of its secant triangle,
+   ``w_k (P_peak_k - P_after_k) / 2``; it is given to the interfaces that event cracked, shared
+   in proportion to their own ``R_v^2 / (2 k_n)`` (one crack: all of it). Only **post-peak**
+   events count: from the first event at the highest ``P_peak`` (instant 1) on.
+2. **The crack path** is a robust median line: along the crack's direction (x for a left-edge
+   notch, y for a bottom-edge one), in bins of ``PATH_BIN`` d_max over the cracks' extent, the
+   energy-weighted median of the cross coordinate; the path is the polyline through those
+   medians (constant beyond the first and last). A stray crack moves a median only by changing
+   which side of it holds half the bin's energy: it cannot pull the path toward itself.
+3. **The width** is the shortest interval of offsets from that path (across the crack) that
+   holds ``fraction`` (default 90 %) of the post-peak released energy, in inches and in d_max.
 
-The paper reports about 3 d_max at its instant 5 (w about 6x the displacement at peak load).
+The earlier measure stays as ``count_band``: the band holding a fraction of the *number* of
+cracked interfaces (pre-peak ones included) about one least-squares line through all of them;
+stray and edge cracks pull its line and widen its band.
+
+The paper reports about 3 d_max at its instant 5 (w about 6x the displacement at peak load),
+drawn by eye around the cracks of its Fig. 8.
 """
 
 from __future__ import annotations
@@ -24,19 +32,24 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import maximum_flow
 
+from ..errors import RigidintError
 from ..model.pipeline import gradation
 from ..model.specimen import Specimen
 from ..scene import Scene
 from ..solve.engine import Engine
+from ..solve.events import Event
 from .instants import Instant, pick_instants
 
 FRACTION = 0.9
 MIN_CRACKS = 10  # fewer cracked interfaces: no meaningful mean path, no width (NaN)
+PATH_BIN = 2.0  # d_max: the median path's bin length along the crack
+FRACTIONS = (0.5, 0.8, 0.9, 0.95)  # band fractions reported beside the default
 
 
 @dataclass(frozen=True)
-class ProcessZone:
-    """The band of cracked interfaces at one instant; NaN fields when there are too few cracks."""
+class CountBand:
+    """The band holding a fraction of the cracked interfaces (by count) about one least-squares
+    line through them (the earlier measure); NaN fields when there are too few cracks."""
 
     n: int  # cracked interfaces measured
     width: float  # in: shortest offset interval holding ``fraction`` of them
@@ -61,13 +74,13 @@ class ProcessZone:
         return np.array(out)
 
 
-def process_zone(
+def count_band(
     centers: np.ndarray,
     d_max: float,
     along: tuple[float, float] = (1.0, 0.0),
     fraction: float = FRACTION,
-) -> ProcessZone:
-    """Width of the band around the mean crack path that holds ``fraction`` of ``centers``.
+) -> CountBand:
+    """Width of the band about the least-squares line that holds ``fraction`` of ``centers``.
 
     centers: (n, 2) in, the cracked interfaces' centers. along: the direction the crack runs in
     (the fit is offset-across against position-along, so a crack along x needs no rotation).
@@ -79,7 +92,7 @@ def process_zone(
     perp = np.array([-e[1], e[0]])
     if n < MIN_CRACKS:
         nan = np.full(2, np.nan)
-        return ProcessZone(n, math.nan, d_max, fraction, nan, nan, (math.nan, math.nan))
+        return CountBand(n, math.nan, d_max, fraction, nan, nan, (math.nan, math.nan))
     s, q = c @ e, c @ perp  # along and across
     if np.ptp(s) > 0:
         slope, icpt = np.polyfit(s, q, 1)
@@ -93,7 +106,7 @@ def process_zone(
     k = max(1, math.ceil(fraction * n - 1e-9))
     spans = off[k - 1 :] - off[: n - k + 1]
     lo = int(np.argmin(spans))
-    return ProcessZone(
+    return CountBand(
         n=n,
         width=float(spans[lo]),
         d_max=float(d_max),
@@ -101,6 +114,141 @@ def process_zone(
         point=point,
         direction=direction,
         band=(float(off[lo]), float(off[lo + k - 1])),
+    )
+
+
+@dataclass(frozen=True)
+class ProcessZone:
+    """The band about the crack path that holds ``fraction`` of the post-peak released energy;
+    NaN width when fewer than MIN_CRACKS post-peak cracks carry energy."""
+
+    n: int  # post-peak cracked interfaces measured
+    energy: float  # lbf in: the released energy they hold
+    width: float  # in: shortest offset interval about the path holding ``fraction`` of it
+    d_max: float  # in: largest aggregate size (the unit of ``width_dmax``)
+    fraction: float
+    along: np.ndarray  # (2,) unit vector: the direction the crack runs in
+    path: np.ndarray  # (k, 2) in: (along, across) knots of the median path
+    band: tuple[float, float]  # in: offsets of the band's two edges from the path
+
+    @property
+    def width_dmax(self) -> float:
+        return self.width / self.d_max
+
+    def offsets(self, points: np.ndarray) -> np.ndarray:
+        """(n,) in: signed offsets of ``points`` (n, 2) from the path, across the crack."""
+        u = self.along
+        perp = np.array([-u[1], u[0]])
+        p = np.asarray(points, float).reshape(-1, 2)
+        return p @ perp - np.interp(p @ u, self.path[:, 0], self.path[:, 1])
+
+    def edges(self, s0: float, s1: float) -> list[np.ndarray]:
+        """Two polylines (k, 2) in x, y: the band's edges, from along-coordinate s0 to s1."""
+        u = self.along
+        perp = np.array([-u[1], u[0]])
+        s = np.concatenate([[s0], self.path[:, 0], [s1]])
+        q = np.interp(s, self.path[:, 0], self.path[:, 1])
+        return [s[:, None] * u + (q + off)[:, None] * perp for off in self.band]
+
+
+def crack_energies(spec: Specimen, history: Sequence[Event], upto: int | None = None) -> np.ndarray:
+    """(m,) lbf in: the post-peak released energy given to each interface (0: none).
+
+    Events from the first one at the highest ``P_peak`` of ``history`` up to event ``upto``
+    (default: all): each one's ``w (P_peak - P_after) / 2``, shared by its cracks in proportion to
+    their ``R_v^2 / (2 k_n)``.
+    """
+    out = np.zeros(spec.m)
+    if not history:
+        return out
+    P_max = max(ev.P_peak for ev in history)
+    k1 = next(ev.index for ev in history if ev.P_peak == P_max)
+    own = spec.strength**2 / (2 * spec.kn)
+    last = len(history) if upto is None else upto
+    for ev in history[k1 - 1 : last]:
+        ids = np.asarray(ev.cracked, np.int64)
+        share = own[ids] / own[ids].sum()
+        out[ids] += ev.w * (ev.P_peak - ev.P_after) / 2 * share
+    return out
+
+
+def _weighted_median(v: np.ndarray, w: np.ndarray) -> float:
+    o = np.argsort(v, kind="stable")
+    cw = np.cumsum(w[o])
+    return float(v[o][min(int(np.searchsorted(cw, 0.5 * cw[-1])), len(v) - 1)])
+
+
+def median_path(s: np.ndarray, q: np.ndarray, w: np.ndarray, d_max: float) -> np.ndarray:
+    """(k, 2): (bin middle, energy-weighted median of q) over bins of PATH_BIN d_max along s."""
+    lo, hi = float(s.min()), float(s.max())
+    nb = max(1, math.ceil((hi - lo) / (PATH_BIN * d_max)))
+    edges = np.linspace(lo, hi, nb + 1)
+    b = np.clip(np.searchsorted(edges, s, side="right") - 1, 0, nb - 1)
+    knots = [
+        ((edges[k] + edges[k + 1]) / 2, _weighted_median(q[b == k], w[b == k]))
+        for k in range(nb)
+        if np.any(b == k)
+    ]
+    return np.array(knots, float)
+
+
+def energy_band(
+    centers: np.ndarray,
+    energy: np.ndarray,
+    d_max: float,
+    along: tuple[float, float] = (1.0, 0.0),
+    fraction: float = FRACTION,
+) -> ProcessZone:
+    """The band about the median path of ``centers`` (n, 2) that holds ``fraction`` of their
+    ``energy`` (n,); centers with no energy are left out."""
+    if not 0 < fraction <= 1:
+        raise RigidintError(f"fraction: must be in (0, 1], got {fraction}")
+    e = np.asarray(energy, float).reshape(-1)
+    c = np.asarray(centers, float).reshape(-1, 2)[e > 0]
+    e = e[e > 0]
+    n = len(e)
+    u = np.asarray(along, float) / np.hypot(*along)
+    perp = np.array([-u[1], u[0]])
+    if n < MIN_CRACKS:
+        return ProcessZone(
+            n, float(e.sum()), math.nan, d_max, fraction, u, np.zeros((0, 2)), (math.nan,) * 2
+        )
+    s, q = c @ u, c @ perp
+    path = median_path(s, q, e, d_max)
+    off = q - np.interp(s, path[:, 0], path[:, 1])
+    o = np.argsort(off, kind="stable")
+    off, we = off[o], e[o]
+    cw = np.concatenate([[0.0], np.cumsum(we)])
+    need = fraction * cw[-1] * (1 - 1e-12)
+    # for each first crack a of a band, its last one b: the first with cw[b + 1] - cw[a] >= need
+    b = np.searchsorted(cw, cw[:-1] + need, side="left") - 1
+    a = np.flatnonzero(b < n)
+    spans = off[b[a]] - off[a]
+    k = int(np.argmin(spans))
+    return ProcessZone(
+        n=n,
+        energy=float(cw[-1]),
+        width=float(spans[k]),
+        d_max=float(d_max),
+        fraction=fraction,
+        along=u,
+        path=path,
+        band=(float(off[a[k]]), float(off[b[a[k]]])),
+    )
+
+
+def process_zone(
+    spec: Specimen,
+    history: Sequence[Event],
+    d_max: float,
+    upto: int | None = None,
+    fraction: float = FRACTION,
+) -> ProcessZone:
+    """The process zone of a run after event ``upto`` (default: the last): the band about the
+    median crack path holding ``fraction`` of the post-peak released energy."""
+    e = crack_energies(spec, history, upto)
+    return energy_band(
+        cracked_centers(spec, e > 0), e[e > 0], d_max, crack_direction(spec), fraction
     )
 
 
@@ -157,7 +305,8 @@ class InstantZone:
 
     instant: Instant
     cracked: int  # interfaces cracked so far (in this state)
-    zone: ProcessZone
+    zone: ProcessZone  # the energy band of the post-peak cracks so far
+    counted: CountBand  # the earlier measure, by count about one least-squares line
     to_separate: int  # cracks_to_separate of this state
 
 
@@ -166,11 +315,13 @@ def run_instants(spec: Specimen, eng: Engine, d_max: float) -> list[InstantZone]
     out = []
     for ins in pick_instants(eng.history):
         cracked, gone, _ = eng.masks_at(ins.event, before=ins.before)
+        upto = ins.event - 1 if ins.before else ins.event
         out.append(
             InstantZone(
                 instant=ins,
                 cracked=int(cracked.sum()),
-                zone=process_zone(
+                zone=process_zone(spec, eng.history, d_max, upto),
+                counted=count_band(
                     cracked_centers(spec, cracked), d_max, along=crack_direction(spec)
                 ),
                 to_separate=cracks_to_separate(spec, cracked, gone),
@@ -179,12 +330,78 @@ def run_instants(spec: Specimen, eng: Engine, d_max: float) -> list[InstantZone]
     return out
 
 
+# -- where the cracks are --------------------------------------------------------------------
+
+W_F_AT = (1.5, 2.0, 3.0, 4.0)  # w / w_peak at which the share of the final W_f is reported
+NEAR_TIP = 2.0  # d_max: "near the notch tip"
+NEAR_EDGE = 1.0  # d_max: "at a grip": within this distance of a loaded or supported region
+
+
+def notch_tip(spec: Specimen) -> np.ndarray:
+    """(2,) in: the notch's inner end."""
+    return spec.notch.segment(spec.packing.width, spec.packing.height)[1]
+
+
+def grip_distance(spec: Specimen, points: np.ndarray) -> np.ndarray:
+    """(n,) in: distance of ``points`` (n, 2) from the nearest loaded or supported region."""
+    W, H = spec.packing.width, spec.packing.height
+    d = [sup.distance(points, W, H) for sup in spec.supports if sup.acts]
+    return np.min(d, axis=0) if d else np.full(len(points), np.inf)
+
+
+def w_f_shares(history: Sequence[Event], w_peak: float, at: Sequence[float] = W_F_AT) -> list:
+    """W_f reached by each w = x w_peak (largest w so far), over its final value."""
+    w = np.maximum.accumulate([ev.w for ev in history])
+    Wf = np.array([ev.W_f for ev in history])
+    out = []
+    for x in at:
+        k = int(np.searchsorted(w, x * w_peak, side="right"))
+        out.append(float(Wf[k - 1] / Wf[-1]) if k > 0 and Wf[-1] > 0 else 0.0)
+    return out
+
+
+@dataclass(frozen=True)
+class Picture:
+    """Where a run's cracks and high forces are (the paper's Figs. 4 and 8 in numbers)."""
+
+    grip_share: float  # cracked interfaces within NEAR_EDGE d_max of a loaded/supported region
+    first_crack_dmax: float  # distance of the first event's nearest crack to the notch tip
+    tip_share_80: float  # of the interfaces above 80 % of strength as cracking begins: near the tip
+    w_f_shares: list  # W_f at W_F_AT x w_peak over the final W_f
+
+
+def picture(spec: Specimen, eng: Engine, d_max: float) -> Picture:
+    """The numbers of ``Picture`` for a finished run; "as cracking begins" is the state just
+    before the first event's cracks (the paper's Fig. 4: "the peak load at which the cracking
+    just begins")."""
+    hist = eng.history
+    c = spec.network.c[spec.network_id]
+    tip = notch_tip(spec)
+    near_tip = np.hypot(*(c - tip).T) <= NEAR_TIP * d_max
+    cracked = np.zeros(spec.m, bool)
+    for ev in hist:
+        cracked[list(ev.cracked)] = True
+    grip = grip_distance(spec, c[cracked]) < NEAR_EDGE * d_max
+    first = np.asarray(hist[0].cracked)
+    high = eng.state_at(1, before=True).ratio > 0.8
+    return Picture(
+        grip_share=float(grip.mean()) if len(grip) else math.nan,
+        first_crack_dmax=float(np.min(np.hypot(*(c[first] - tip).T)) / d_max),
+        tip_share_80=float(near_tip[high].mean()) if high.any() else math.nan,
+        w_f_shares=w_f_shares(hist, eng.peak[1]),
+    )
+
+
+# -- over seeds ------------------------------------------------------------------------------
+
+
 @dataclass(frozen=True)
 class SeedStudy:
-    """Process-zone widths over packings that differ only in their seed."""
+    """Process-zone widths and the paper's picture over packings that differ only in their seed."""
 
     seeds: tuple[int, ...]
-    width_dmax: np.ndarray  # (n_seeds, 5): width / d_max at instants 1..5 (NaN: too few cracks)
+    width_dmax: np.ndarray  # (n_seeds, 5): energy-band width / d_max at instants 1..5 (NaN: none)
+    count_width_dmax: np.ndarray  # (n_seeds, 5): the earlier count band, for comparison
     P_peak: np.ndarray  # (n_seeds,) lbf
     P_final_ratio: np.ndarray  # (n_seeds,): P at instant 5 / P_max
     to_separate: np.ndarray  # (n_seeds,) int: cracks_to_separate at instant 5
@@ -192,6 +409,8 @@ class SeedStudy:
     final_by_fraction: dict[float, np.ndarray]  # band fraction -> (n_seeds,) width / d_max at 5
     w_over_peak: np.ndarray  # (n_seeds, 5): w at instants 1..5 / w at peak
     P_over_max: np.ndarray  # (n_seeds, 5): P at instants 1..5 / P_max
+    reached: np.ndarray  # (n_seeds, 5) bool: the instant's rule reached its target load
+    pictures: tuple[Picture, ...]  # (n_seeds,)
 
     def mean(self) -> np.ndarray:
         """(5,) mean width / d_max per instant over the seeds where it is defined."""
@@ -220,7 +439,7 @@ def nan_stats(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def seed_study(
-    scene: Scene, seeds: Sequence[int], fractions: Sequence[float] = (0.5, 0.8, 0.9)
+    scene: Scene, seeds: Sequence[int], fractions: Sequence[float] = FRACTIONS
 ) -> SeedStudy:
     """Run ``scene`` once per seed (particles.seed) and measure the process zone at each instant.
 
@@ -228,41 +447,49 @@ def seed_study(
     """
     from ..api import Simulation
 
-    widths, peaks, finals, seps, nev, ws, Ps = [], [], [], [], [], [], []
+    rows: list[dict] = []
     by_frac: dict[float, list[float]] = {float(f): [] for f in fractions}
     for s in seeds:
         sc = scene.with_values(**{"particles.seed": int(s)})
         sim = Simulation(sc)
         sim.run()
         spec, eng = sim.specimen, sim.engine
+        if not eng.history:
+            raise RigidintError(f"particles.seed: seed {s} gives no crack events")
         d_max = largest_diameter(sc, spec)
         zs = run_instants(spec, eng, d_max)
-        if zs:
-            ins = zs[-1].instant
-            c = cracked_centers(spec, eng.masks_at(ins.event, ins.before)[0])
         for f in by_frac:
-            by_frac[f].append(
-                process_zone(c, d_max, fraction=f, along=crack_direction(spec)).width_dmax
-                if zs
-                else math.nan
-            )
-        row = [z.zone.width_dmax for z in zs] + [math.nan] * (5 - len(zs))
-        widths.append(row)
-        peaks.append(eng.peak[0])
-        finals.append(zs[-1].instant.P / eng.peak[0] if zs else math.nan)
-        seps.append(zs[-1].to_separate if zs else -1)
-        nev.append(len(eng.history))
-        pad = [math.nan] * (5 - len(zs))
-        ws.append([z.instant.w / eng.peak[1] for z in zs] + pad)
-        Ps.append([z.instant.P / eng.peak[0] for z in zs] + pad)
+            by_frac[f].append(process_zone(spec, eng.history, d_max, fraction=f).width_dmax)
+        P_max, w_pk = eng.peak
+        rows.append(
+            {
+                "width": [z.zone.width_dmax for z in zs],
+                "count": [z.counted.width_dmax for z in zs],
+                "peak": P_max,
+                "final": zs[-1].instant.P / P_max,
+                "sep": zs[-1].to_separate,
+                "events": len(eng.history),
+                "w": [z.instant.w / w_pk for z in zs],
+                "P": [z.instant.P / P_max for z in zs],
+                "reached": [z.instant.reached for z in zs],
+                "picture": picture(spec, eng, d_max),
+            }
+        )
+
+    def col(key: str, dtype=float) -> np.ndarray:
+        return np.array([r[key] for r in rows], dtype)
+
     return SeedStudy(
         seeds=tuple(int(s) for s in seeds),
-        width_dmax=np.array(widths, float).reshape(-1, 5),
-        P_peak=np.array(peaks),
-        P_final_ratio=np.array(finals),
-        to_separate=np.array(seps, int),
-        events=np.array(nev, int),
+        width_dmax=col("width").reshape(-1, 5),
+        count_width_dmax=col("count").reshape(-1, 5),
+        P_peak=col("peak"),
+        P_final_ratio=col("final"),
+        to_separate=col("sep", int),
+        events=col("events", int),
         final_by_fraction={f: np.array(v) for f, v in by_frac.items()},
-        w_over_peak=np.array(ws, float).reshape(-1, 5),
-        P_over_max=np.array(Ps, float).reshape(-1, 5),
+        w_over_peak=col("w").reshape(-1, 5),
+        P_over_max=col("P").reshape(-1, 5),
+        reached=col("reached", bool).reshape(-1, 5),
+        pictures=tuple(r["picture"] for r in rows),
     )

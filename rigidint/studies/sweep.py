@@ -289,11 +289,8 @@ def _process_zone(sim: Any) -> tuple[float | None, float | None]:
     from . import fpz
 
     spec, eng = sim.specimen, sim.engine
-    cracked = eng.masks_at(len(eng.history))[0]
     d_max = fpz.largest_diameter(sim.scene, spec)
-    zone = fpz.process_zone(
-        fpz.cracked_centers(spec, cracked), d_max, along=fpz.crack_direction(spec)
-    )
+    zone = fpz.process_zone(spec, eng.history, d_max)
     width, width_dmax = float(zone.width), float(zone.width_dmax)
     if not math.isfinite(width):  # too few cracks for a band
         return None, None

@@ -1,0 +1,111 @@
+"""The report's numbers (report.json): counts, peak, final state, instants, and over seeds."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..fpz import NEAR_TIP, W_F_AT, SeedStudy, crack_direction, nan_stats
+from .run import RunResult
+
+
+def summarize(res: RunResult, study: SeedStudy | None = None) -> dict[str, Any]:
+    spec, eng = res.spec, res.engine
+    hist = eng.history
+    P_max, w_pk = eng.peak
+    final = hist[-1]
+    out: dict[str, Any] = {
+        "title": res.scene.title,
+        "scene": res.scene.source,
+        "seed": res.scene["particles"]["seed"],
+        "counts": {
+            "particles": spec.n_generated,
+            "kept": spec.n_kept,
+            "interfaces": spec.m,
+            "cut_by_notch": int(spec.cut.sum()),
+            "events": len(hist),
+            "cracked": int(sum(len(ev.cracked) for ev in hist)),
+            "left": int(sum(len(ev.left) for ev in hist)),
+        },
+        "specimen": {"width": spec.packing.width, "height": spec.packing.height},
+        "d_max": res.d_max,
+        # the process zone is measured across the median crack path, which runs along this axis
+        "crack_along": "y" if crack_direction(spec)[1] else "x",
+        "boundary": spec.boundary,
+        "boundary_interfaces": int(spec.is_boundary.sum()),
+        "bonded_interfaces": int(spec.bonded.sum()),
+        "stop_reason": eng.stop_reason,
+        "peak": {"P": P_max, "w": w_pk},
+        "final": {
+            "w": final.w,
+            "w_over_peak": final.w / w_pk,
+            "P_after": final.P_after,
+            "W_f": final.W_f,
+            "energy_released": final.energy_released,
+        },
+        "instants": [
+            {
+                "number": z.instant.number,
+                "name": z.instant.name,
+                "event": z.instant.event,
+                "state": "before" if z.instant.before else "after",
+                "rule_reached": z.instant.reached,
+                "w": z.instant.w,
+                "w_over_peak": z.instant.w / w_pk,
+                "P": z.instant.P,
+                "P_over_max": z.instant.P / P_max,
+                "cracked": z.cracked,
+                "fpz_width": z.zone.width,
+                "fpz_width_dmax": z.zone.width_dmax,
+                "fpz_post_peak_cracks": z.zone.n,
+                "count_band_width_dmax": z.counted.width_dmax,
+                "cracks_to_separate": z.to_separate,
+            }
+            for z in res.zones
+        ],
+    }
+    if study is not None:
+        out["seeds"] = {
+            "seeds": list(study.seeds),
+            "width_dmax_mean": study.mean().tolist(),
+            "width_dmax_std": study.std().tolist(),
+            "width_defined_in": study.count().tolist(),
+            "w_over_peak_mean": nan_stats(study.w_over_peak)[0].tolist(),
+            "w_over_peak_std": nan_stats(study.w_over_peak)[1].tolist(),
+            "P_over_max_mean": nan_stats(study.P_over_max)[0].tolist(),
+            "P_over_max_std": nan_stats(study.P_over_max)[1].tolist(),
+            "P_peak_mean": float(np.mean(study.P_peak)),
+            "P_peak_std": float(np.std(study.P_peak, ddof=1)) if len(study.seeds) > 1 else None,
+            "P5_over_Pmax": study.P_final_ratio.tolist(),
+            "cracks_to_separate_5": study.to_separate.tolist(),
+            "separated_at_5": int(np.sum(study.to_separate == 0)),
+            "count_band_width_dmax_mean": nan_stats(study.count_width_dmax)[0].tolist(),
+            "reached": study.reached.sum(axis=0).tolist(),
+            "picture": _pictures(study),
+            "width5_by_fraction": {
+                f"{100 * f:.0f}%": [float(x) for x in nan_stats(v)]
+                for f, v in study.final_by_fraction.items()
+            },
+        }
+    return out
+
+
+def _pictures(study: SeedStudy) -> dict[str, Any]:
+    """The paper-comparison numbers over seeds: per seed and summarized."""
+    pics = study.pictures
+    shares = np.array([p.w_f_shares for p in pics], float)
+    first = np.array([p.first_crack_dmax for p in pics])
+    grip = np.array([p.grip_share for p in pics])
+    tip = np.array([p.tip_share_80 for p in pics])
+    return {
+        "grip_share": grip.tolist(),
+        "grip_share_mean": float(np.nanmean(grip)),
+        "first_crack_dmax": first.tolist(),
+        "first_crack_near_tip": int(np.sum(first <= NEAR_TIP)),
+        "tip_share_80": tip.tolist(),
+        "tip_share_80_mean": float(np.nanmean(tip)),
+        "w_f_at": list(W_F_AT),
+        "w_f_share_mean": nan_stats(shares)[0].tolist(),
+        "w_f_share_std": nan_stats(shares)[1].tolist(),
+    }
