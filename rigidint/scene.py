@@ -294,6 +294,9 @@ def _check_ranges(v: dict[str, dict[str, Any]], base: Path) -> None:
     _positive("specimen.thickness", s["thickness"])
     for k in ("E", "G", "ft"):
         _positive(f"material.{k}", m[k])
+    from .solve.checks import check_material  # the documented range (issue 10)
+
+    check_material(m["E"], m["G"], m["ft"])
     if not v["interfaces"]["beta"] > 1:
         raise RigidintError(f"interfaces.beta: must be > 1, got {v['interfaces']['beta']}")
     if v["notch"]["depth"] < 0:

@@ -44,12 +44,7 @@ def summary(sim: Simulation, interrupted: bool = False) -> dict[str, Any]:
         "area_fraction": spec.packing.area_fractions(),
         "specimen": {"width": spec.packing.width, "height": spec.packing.height},
         "engine": eng.solver.name,
-        "numerics": {
-            "max_relative_residual": eng.max_residual,
-            "regularized_solves": eng.solver.regularized_solves,
-            "factorizations": getattr(eng.solver, "factorizations", len(hist) + 1),
-            "rank_one_updates": getattr(eng.solver, "updates", 0),
-        },
+        "numerics": eng.numerics(),
         "timings": dict(sim.timings),
         "parameters": scene.as_dict(),
         "seed": scene["particles"]["seed"],

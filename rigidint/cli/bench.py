@@ -10,7 +10,7 @@ def add_parser(sub) -> None:
     p = sub.add_parser("bench", help="benchmark engines: run time against error")
     p.add_argument("--out", default="bench", help="output folder (default: bench)")
     p.add_argument("--big", action="store_true", help="also 100k particles")
-    p.add_argument("--sizes", default="paper,3k,10k,30k", help="comma list of sizes")
+    p.add_argument("--sizes", default="paper,3k,3k-lowcoord,10k,30k", help="comma list of sizes")
     p.add_argument("--repeat", type=int, default=3, help="timing repeats (median)")
 
 

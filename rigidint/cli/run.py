@@ -8,7 +8,9 @@ import time
 
 from ..api import Simulation
 from ..io.outputs import OutputDir, write_events, write_interfaces, write_json, write_particles
+from ..solve.guard import check_resources
 from ..solve.names import ENGINES
+from . import progress as bars
 from .args import load, scene_args
 
 
@@ -18,6 +20,9 @@ def add_parser(sub) -> None:
     p.add_argument("--out", default="out", help="output folder (default: out)")
     p.add_argument("--engine", choices=list(ENGINES), help="linear algebra engine")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument(
+        "--force", action="store_true", help="run even where the estimated memory is too much"
+    )
 
 
 class Progress:
@@ -62,10 +67,13 @@ def run_to_end(sim: Simulation, progress: Progress | None = None) -> bool:
 
 def main(args: argparse.Namespace) -> int:
     scene = load(args)
+    check_resources(scene, force=args.force)
     out = OutputDir(args.out)
     try:
-        sim = Simulation(scene, engine=args.engine)
-        interrupted = run_to_end(sim, Progress(sim, not args.quiet))
+        on = bars.enabled(args.quiet)
+        with bars.stage("building and factorizing", on):
+            sim = Simulation(scene, engine=args.engine)
+        interrupted = run_to_end(sim, bars.EventBar(sim, on))  # type: ignore[arg-type]
         o, spec = scene["output"], sim.specimen
         if o["particles"]:
             write_particles(out.path("particles.csv"), spec)

@@ -14,7 +14,9 @@ import numpy as np
 
 from ..errors import RigidintError
 from ..model.specimen import Specimen
+from . import checks
 from .assembly import kinematic_matrix, row_stiffness
+from .capture import CAUGHT
 from .events import Event, StopRules
 from .linalg import RESIDUAL_TOL, ReferenceSolver, Solver, regularized_solve
 from .rigidity import Rigidity, split_clusters
@@ -54,8 +56,13 @@ class Engine:
         engine: str = "auto",
         batch_tol: float = 0.0,
     ):
+        mat = spec.material
+        checks.check_material(mat.E, mat.G, mat.ft)
         self.spec = spec
         self.stop = stop or StopRules()
+        self._caught0 = CAUGHT["messages"]
+        #: a displacement larger than the specimen is outside the model (small displacements)
+        self.w_bound = float(max(spec.packing.width, spec.packing.height))
         # ties crack together; batch_tol > 0 is an approximate mode: every interface within
         # batch_tol of the maximum ratio cracks in the same event (fewer solves)
         self.tie_tol = max(TIE_TOL, batch_tol)
@@ -89,6 +96,9 @@ class Engine:
             }
         self.history: list[Event] = []
         self.max_residual = 0.0  # largest relative equilibrium residual of any state solved
+        self.max_energy_error = 0.0  # largest |P w - u^T K u| / u^T K u of any state solved
+        self.resolves = 0  # states solved again from the factor after a failed check
+        self.fresh_starts = 0  # states solved again from a fresh factorization
         self.finished = False
         self.stop_reason = ""
         # crack state
@@ -107,8 +117,10 @@ class Engine:
         self._inv_strength = 1.0 / spec.strength
         self._krows = row_stiffness(spec, self.cracked, self.gone)
         self._settle(np.flatnonzero(spec.kept))
-        self._unit = self._solve()
-        self._P0 = self._unit[3]  # lbf/in: initial secant stiffness
+        unit = self._solve(initial=True)
+        checks.check_carries(unit[3], spec)
+        self._P0 = unit[3]  # lbf/in: initial secant stiffness
+        self._unit = self._verify_energy(unit, self._k(), self._free())
 
     # -- the state ---------------------------------------------------------------------------
     def _free(self) -> np.ndarray:
@@ -121,7 +133,7 @@ class Engine:
         """(2m,) row stiffness of the current crack state, kept up to date by crack/remove."""
         return self._krows
 
-    def _solve(self):
+    def _solve(self, initial: bool = False):
         """Solve the current state for w = 1 and check its equilibrium, whatever the solver.
 
         The relative residual ||K_FF u_F - f_F|| / ||f_F|| comes from the same two sparse
@@ -133,7 +145,11 @@ class Engine:
         u = self.solver.solve(k, free, self._pending)
         self._pending = np.zeros(0, np.int64)
         out, res = self._forces(u, k, free)
+        if not res <= RESIDUAL_TOL and hasattr(self.solver, "resolve"):
+            self.resolves += 1
+            out, res = self._forces(self.solver.resolve(), k, free)
         if not res <= RESIDUAL_TOL:
+            self.fresh_starts += 1
             out, res = self._forces(self.solver.solve(k, free, None), k, free)
         if not res <= RESIDUAL_TOL:
             u, _ = regularized_solve(self.B, self.Bt, self.u0, k, free)
@@ -145,7 +161,36 @@ class Engine:
                 f"solver: event {len(self.history) + 1}: no equilibrium solution "
                 f"(relative residual {res:.3g})"
             )
+        if initial:
+            return out
+        return self._verify_energy(out, k, free)
+
+    def _verify_energy(self, out, k: np.ndarray, free: np.ndarray):
+        """Clapeyron's identity for the solved state; a fresh start once, then an error."""
+        err = self._energy_error(out, k)
+        if not err <= checks.ENERGY_TOL:
+            self.fresh_starts += 1
+            out, _ = self._forces(self.solver.solve(k, free, None), k, free)
+            err = self._energy_error(out, k)
+        self.max_energy_error = max(self.max_energy_error, err)
+        if not err <= checks.ENERGY_TOL:
+            raise RigidintError(
+                f"solver: event {len(self.history) + 1}: the solution breaks the energy "
+                f"identity P w = u^T K u (relative error {err:.3g}): a near-mechanism"
+            )
         return out
+
+    def _energy_error(self, out, k: np.ndarray) -> float:
+        """|P - u^T K u| for w = 1 (Clapeyron) over the initial stiffness P0 (or the state's own
+        energy where larger): the equilibrium residual bounds u_F . r_F relative to the loads,
+        not to a small energy near separation; a solution with a mechanism's garbage in it is
+        off by the order of P itself."""
+        _, qn, qt, P = out
+        kn, kt = k[0::2], k[1::2]
+        on, ot = kn > 0, kt > 0
+        energy = float(np.dot(qn[on], qn[on] / kn[on]) + np.dot(qt[ot], qt[ot] / kt[ot]))
+        P0 = getattr(self, "_P0", None) or checks.plate_stiffness(self.spec)
+        return abs(P - energy) / max(energy, abs(P0))
 
     def _forces(self, u: np.ndarray, k: np.ndarray, free: np.ndarray):
         if self._fused is not None:
@@ -229,6 +274,8 @@ class Engine:
         w_c = 1.0 / Y
         if w_c > st.w_limit(self._peak[1]):
             return self._finish("w_max")
+        if w_c > self.w_bound:
+            return self._finish("w_beyond_size")
         crack = np.flatnonzero(s >= Y * (1 - self.tie_tol))
         P_peak = P * w_c
         self.cracked[crack] = True
@@ -240,6 +287,7 @@ class Engine:
         left = self._settle(np.unique(np.concatenate([self.spec.i[crack], self.spec.j[crack]])))
         self._unit = self._solve()
         P_after = self._unit[3] * w_c
+        checks.check_event(len(self.history) + 1, w_c, P_peak, P_after, self.w_bound)
         self._released += w_c * (P_peak - P_after) / 2
         if P_peak > self._peak[0]:
             self._peak = (P_peak, w_c)
@@ -266,6 +314,23 @@ class Engine:
         """Yield events until a stop rule ends the run."""
         while (ev := self.step()) is not None:
             yield ev
+
+    def numerics(self) -> dict[str, float | int]:
+        """What the linear algebra did (summary.json "numerics")."""
+        sv = self.solver
+        return {
+            "max_relative_residual": self.max_residual,
+            "max_energy_identity_error": self.max_energy_error,
+            "initial_stiffness_over_plate": self._P0 / checks.plate_stiffness(self.spec),
+            "regularized_solves": sv.regularized_solves,
+            "factorizations": getattr(sv, "factorizations", len(self.history) + 1),
+            "rank_one_updates": getattr(sv, "updates", 0),
+            "mechanisms_pinned": int(getattr(sv, "pinned", 0)),
+            "mechanisms_pinned_by_updates": int(getattr(sv, "pins_added", 0)),
+            "resolves": self.resolves,
+            "fresh_starts": self.fresh_starts,
+            "solver_messages_captured": CAUGHT["messages"] - self._caught0,
+        }
 
     @property
     def peak(self) -> tuple[float, float]:

@@ -14,6 +14,7 @@ and the forces come out exact; only the (non-unique) mechanism displacement is a
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Protocol
 
 import numpy as np
@@ -21,6 +22,8 @@ from scipy.sparse import csc_matrix, csr_matrix, diags
 from scipy.sparse.linalg import splu
 
 from ..errors import RigidintError
+from .capture import quiet
+from .mechanisms import Pins, find_pins
 
 RESIDUAL_TOL = 1e-10
 REGULARIZATION = 1e-12
@@ -40,12 +43,13 @@ class Solver(Protocol):
 def factorize(A: csc_matrix):
     """Sparse LU (SuperLU) with the options that suit these symmetric positive definite systems:
     the symmetric ordering and no pivoting (the defaults are up to 340x slower here)."""
-    return splu(
-        A,
-        permc_spec="MMD_AT_PLUS_A",
-        diag_pivot_thresh=0.0,
-        options={"SymmetricMode": True},
-    )
+    with quiet():
+        return splu(
+            A,
+            permc_spec="MMD_AT_PLUS_A",
+            diag_pivot_thresh=0.0,
+            options={"SymmetricMode": True},
+        )
 
 
 class CholeskyFactor:
@@ -57,19 +61,21 @@ class CholeskyFactor:
 
         c = A.tocoo()
         try:
-            self._f = cholespy.CholeskySolverD(
-                A.shape[0],
-                c.row.astype(np.int32),
-                c.col.astype(np.int32),
-                c.data.astype(np.float64),
-                cholespy.MatrixType.COO,
-            )
+            with quiet():
+                self._f = cholespy.CholeskySolverD(
+                    A.shape[0],
+                    c.row.astype(np.int32),
+                    c.col.astype(np.int32),
+                    c.data.astype(np.float64),
+                    cholespy.MatrixType.COO,
+                )
         except ValueError as e:
             raise RuntimeError(str(e)) from None
 
     def solve(self, b: np.ndarray) -> np.ndarray:
+        b = np.ascontiguousarray(b)
         x = np.empty_like(b)
-        self._f.solve(np.ascontiguousarray(b), x)
+        self._f.solve(b, x)
         return x
 
 
@@ -147,8 +153,42 @@ def regularized_solve(B, Bt, u0, k, free) -> tuple[np.ndarray, bool]:
     return assembled_solve(B, Bt, u0, k, free, direct=False)
 
 
+def _superlu(A):
+    return factorize(A.tocsc())
+
+
+def pinned_solve(B, Bt, u0, k, free, pins: Pins | None = None, factor=_superlu):
+    """The state for w = 1 from a fresh assembly and factorization of K_FF with its mechanisms
+    pinned (mechanisms.py): (u, pins, factor). ``pins`` from an earlier state with the same free
+    DOFs are kept (they are still mechanisms: cracks only add some), and the rank-revealing step
+    runs on the matrix with them, so mechanisms added since are pinned too."""
+    K = (Bt @ diags(k) @ B).tocsr()
+    f = np.flatnonzero(free)
+    u = u0.copy()
+    if not len(f):
+        return u, None, None
+    Kff = K[f][:, f].tocsr()
+    b = -(K[f] @ u0)
+    base = Kff if pins is None else (Kff + pins.matrix(len(f))).tocsr()
+    try:
+        lu = factor(base)
+    except RuntimeError:
+        lu = None
+    found = find_pins(base, lu.solve if lu is not None else None)
+    if pins is not None:
+        extra = list(zip(found.dofs.tolist(), found.kappa.tolist(), strict=True))
+        found = replace(pins.with_extra(extra), smallest=found.smallest)
+    if len(found.dofs) and (pins is None or len(found.dofs) > len(pins.dofs) or lu is None):
+        lu = factor((Kff + found.matrix(len(f))).tocsr())
+    if lu is None:
+        raise RigidintError("solver: K_FF cannot be factorized even with its mechanisms pinned")
+    u[f] = lu.solve(b)
+    return u, found, lu
+
+
 class ReferenceSolver:
-    """Assemble and factorize K_FF from scratch for every state: the 1987 way, and the oracle."""
+    """Assemble and factorize K_FF from scratch for every state (the 1987 way, and the oracle),
+    with its mechanisms found and pinned afresh each time."""
 
     name = "reference"
 
@@ -157,8 +197,12 @@ class ReferenceSolver:
         self.Bt = B.T.tocsr()
         self.u0 = u0
         self.regularized_solves = 0
+        self.factorizations = 0
+        self.pinned = 0  # mechanisms pinned in the last state
 
     def solve(self, k: np.ndarray, free: np.ndarray, changed: np.ndarray | None) -> np.ndarray:
-        u, reg = assembled_solve(self.B, self.Bt, self.u0, k, free)
-        self.regularized_solves += reg
+        u, pins, _ = pinned_solve(self.B, self.Bt, self.u0, k, free)
+        self.factorizations += 1
+        self.pinned = 0 if pins is None else len(pins.dofs)
+        self.pins = pins
         return u

@@ -8,24 +8,29 @@ row of B and delta = -k_n. With A_0 = K_FF factorized at the last restart, the p
 
 needs, per cracked interface, one solve with the cached factor (A_0^{-1} b_k), a product with
 the stored s vectors (b_k has 6 entries, so s_l^T b_k is a gather) and an O(n) update of the
-solution. A vanishing denominator (a crack that would make K singular), a change of the free
-DOFs (particles that left) or ``restart`` updates since the last factorization start over from a
-fresh factorization (the engine checks the residual of every state and asks for a fresh start
-when it fails). The result is the reference engine's to rounding.
+solution. A vanishing denominator means the crack leaves a mechanism whose mode is s itself
+(A_new s = b * denom = 0): a ground spring at the DOF where s is largest is added first, as one
+more rank-one term; it does no work (mechanisms.py), and the crack's update then has a healthy
+denominator, so the factor survives. A change of the free DOFs (particles that left) or
+``restart`` updates since the last factorization start over from a fresh factorization, with the
+mechanisms found afresh (the engine checks every state and asks for a fresh start when a check
+fails). The result is the reference engine's to rounding.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import csr_matrix, diags
+from scipy.sparse import csr_matrix
 
-from .linalg import fast_factorize, robust_solve
+from .linalg import fast_factorize, pinned_solve
+from .mechanisms import NULL_TOL
 
-DENOM_TOL = 1e-10
+#: 1 + delta b^T A^-1 b below this: the crack would leave a mechanism, whose mode is s = A^-1 b
+DENOM_TOL = NULL_TOL
 
 
 class LowRankSolver:
-    """Cached factor + rank-one product-form updates; exact (checked by the residual)."""
+    """Cached factor + rank-one product-form updates; exact (checked by the engine)."""
 
     name = "lowrank"
 
@@ -37,35 +42,70 @@ class LowRankSolver:
         self.regularized_solves = 0
         self.factorizations = 0
         self.updates = 0
+        self.pins_added = 0  # mechanisms created by cracks and pinned by an update
         self._lu = None
+        self._pins = None
+        self._pin_free: np.ndarray | None = None
+        self.extra: list[tuple[int, float]] = []
+
+    @property
+    def pinned(self) -> int:
+        """Mechanisms pinned in the current system."""
+        return (0 if self._pins is None else len(self._pins.dofs)) + len(self.extra)
 
     # -- a fresh start -----------------------------------------------------------------------
     def _refactor(self, k: np.ndarray, free: np.ndarray) -> np.ndarray:
         self.factorizations += 1
-        K = (self.Bt @ diags(k) @ self.B).tocsr()
         f = np.flatnonzero(free)
+        same = self._pin_free is not None and np.array_equal(self._pin_free, free)
+        pins = None
+        if same and self._pins is not None:
+            # the mechanisms pinned since the last fresh start are still mechanisms
+            pins = self._pins.with_extra(self.extra)
+        u, pins, lu = pinned_solve(self.B, self.Bt, self.u0, k, free, pins, factor=fast_factorize)
+        self._pins, self._pin_free = pins, free.copy()
+        self.extra = []
         self.f = f
         self.free = free.copy()
         self.pos = np.full(len(free), -1, np.int64)
         self.pos[f] = np.arange(len(f))
-        Kff = K[f][:, f].tocsr()
-        b = -(K[f] @ self.u0)
-        try:
-            lu = fast_factorize(Kff) if len(f) else None
-        except RuntimeError:
-            lu = None
-        x, reg = robust_solve(Kff, b, lu) if len(f) else (np.zeros(0), False)
-        self.regularized_solves += reg
-        # a regularized system cannot be updated: keep no factor, so the next call starts over
-        self._lu = None if (reg or lu is None) else lu
+        self._lu = lu
         self.k = k.copy()
-        self.x = x
+        self.x = u[f]
+        self.diag = np.asarray(self.Bt.multiply(self.Bt) @ k)[f]  # K_FF's diagonal
         self.S = np.empty((len(f), self.restart), order="F")
         self.c = np.empty(self.restart)
         self.n_up = 0
-        return x
+        return self.x
 
     # -- one rank-one change -----------------------------------------------------------------
+    def _apply_inverse(self, pf: np.ndarray, vf: np.ndarray) -> np.ndarray:
+        """s = A_k^-1 b for the sparse vector b (values vf at free positions pf)."""
+        rhs = np.zeros(len(self.f))
+        rhs[pf] = vf
+        s = self._lu.solve(rhs)
+        k = self.n_up
+        if k:
+            S = self.S[:, :k]
+            s -= S @ (self.c[:k] * (S[pf].T @ vf))
+        return s
+
+    def _push(self, pf, vf, s, delta: float, beta: float) -> bool:
+        """Add delta * b b^T (b: vf at pf; b_P . u_P = -beta) given s = A^-1 b."""
+        if self.n_up >= self.restart:
+            return False
+        bs = float(vf @ s[pf])
+        denom = 1.0 + delta * bs
+        c = delta / denom
+        bx = float(vf @ self.x[pf])
+        db = delta * beta
+        self.x += s * (db - c * (bx + db * bs))
+        self.S[:, self.n_up] = s
+        self.c[self.n_up] = c
+        self.n_up += 1
+        self.updates += 1
+        return True
+
     def _update(self, row: int, delta: float) -> bool:
         B = self.B
         lo, hi = B.indptr[row], B.indptr[row + 1]
@@ -74,26 +114,33 @@ class LowRankSolver:
         onF = p >= 0
         pf, vf = p[onF], vals[onF]
         beta = -float(vals[~onF] @ self.u0[cols[~onF]])  # b_P . u_P enters the right-hand side
-        rhs = np.zeros(len(self.f))
-        rhs[pf] = vf
-        s = self._lu.solve(rhs)
-        k = self.n_up
-        if k:
-            S = self.S[:, :k]
-            s -= S @ (self.c[:k] * (S[pf].T @ vf))
-        bs = float(vf @ s[pf])
-        denom = 1.0 + delta * bs
-        if abs(denom) < DENOM_TOL:
-            return False
-        c = delta / denom
-        bx = float(vf @ self.x[pf])
-        db = delta * beta
-        self.x += s * (db - c * (bx + db * bs))
-        self.S[:, k] = s
-        self.c[k] = c
-        self.n_up += 1
-        self.updates += 1
-        return True
+        s = self._apply_inverse(pf, vf)
+        if 1.0 + delta * float(vf @ s[pf]) < DENOM_TOL:
+            # the crack leaves a mechanism with mode s: pin it first (no work, no force)
+            d = int(np.argmax(np.abs(s) * np.sqrt(self.diag)))
+            kappa = float(self.diag[d])
+            one = np.array([d])
+            e_d = np.ones(1)
+            if not self._push(one, e_d, self._apply_inverse(one, e_d), kappa, 0.0):
+                return False
+            self.extra.append((d, kappa))
+            self.pins_added += 1
+            s = self._apply_inverse(pf, vf)
+            if 1.0 + delta * float(vf @ s[pf]) < DENOM_TOL:
+                return False
+        return self._push(pf, vf, s, delta, beta)
+
+    def resolve(self) -> np.ndarray:
+        """The current state again from the factor and the stored updates (no refactoring)."""
+        rhs = -(self.Bt[self.f] @ (self.k * (self.B @ self.u0)))
+        x = self._lu.solve(rhs)
+        if self.n_up:
+            S = self.S[:, : self.n_up]
+            x -= S @ (self.c[: self.n_up] * (S.T @ rhs))
+        self.x = x
+        u = self.u0.copy()
+        u[self.f] = x
+        return u
 
     def solve(self, k: np.ndarray, free: np.ndarray, changed: np.ndarray | None) -> np.ndarray:
         fresh = changed is None or self._lu is None or self.n_up + len(changed) > self.restart

@@ -94,9 +94,26 @@ def compare(ref, other) -> dict[str, Any]:
     return {"events_compared": n, "first_differing_event": first_diff, "max_rel_err_P_peak": err}
 
 
+def low_coordination_specimen(n: int = 2900, seed: int = 0):
+    """The low-coordination packing of issue 10: ``n`` relaxed random points, polydisperse discs
+    grown to near contact (studies.stress.relaxed_points), beta 1.3, a notch a quarter of the
+    width deep; mechanisms from the start (about 8 % pruned, a dozen pinned modes)."""
+    from ..model.network import build_network
+    from ..model.specimen import Material, Notch, build_specimen
+    from .stress import relaxed_points
+
+    p = relaxed_points(n, seed, (0.005, 0.03))
+    return build_specimen(p, build_network(p, 1.3), Material(), Notch(p.width / 4))
+
+
+#: (label, builder, exact events, reference events): specimens built in code, not from a scene
+BUILT = [("3k-lowcoord", low_coordination_specimen, 1000, 60)]
+
+
 def bench_size(label, scene, n_exact, n_ref, repeat) -> dict[str, Any]:
+    """``scene``: a Scene, or a function that returns a Specimen."""
     t = time.perf_counter()
-    spec = build(scene)
+    spec = scene() if callable(scene) else build(scene)
     t_build = time.perf_counter() - t
     out: dict[str, Any] = {
         "size": label,
@@ -231,6 +248,11 @@ def run_benchmark(wanted: list[str], out: Path, repeat: int = 3, big: bool = Fal
         if label in wanted:
             results.append(bench_size(label, generated_scene(n), n_exact, n_ref, repeat))
             print(table(results[-1:]).splitlines()[-4:], sep="\n", flush=True)
+        if label == "3k":
+            for blabel, builder, b_exact, b_ref in BUILT:
+                if blabel in wanted:
+                    results.append(bench_size(blabel, builder, b_exact, b_ref, repeat))
+                    print(table(results[-1:]).splitlines()[-4:], sep="\n", flush=True)
     (out / "bench.json").write_text(json.dumps(results, indent=2))
     (out / "bench.md").write_text(table(results) + "\n")
     plot(results, out / "bench.png")

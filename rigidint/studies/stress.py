@@ -53,6 +53,77 @@ def lattice(
     return build_specimen(p, build_network(p, beta), material or Material(), Notch(notch))
 
 
+def random_sequential(
+    radii: np.ndarray, width: float, height: float, seed: int, gap: float = 0.01
+) -> Packing:
+    """Random sequential placement: the discs (largest first) dropped at uniformly random
+    points, each kept at the first try that leaves a gap of at least ``gap`` (in) to every disc
+    placed before and to the walls. Sparse, floppy networks (the packings users bring)."""
+    rng = np.random.default_rng(seed)
+    r_all = np.sort(np.asarray(radii, float))[::-1]
+    xs = np.zeros((len(r_all), 2))
+    rs = np.zeros(len(r_all))
+    n = 0
+    for ri in r_all:
+        lo = ri + gap
+        for _ in range(200):
+            p = rng.uniform([lo, lo], [width - lo, height - lo], size=(64, 2))
+            if n:
+                d = np.linalg.norm(p[:, None, :] - xs[None, :n], axis=2)
+                ok = np.all(d > rs[None, :n] + ri + gap, axis=1)
+            else:
+                ok = np.ones(len(p), bool)
+            if ok.any():
+                xs[n], rs[n] = p[int(np.argmax(ok))], ri
+                n += 1
+                break
+    d = 2 * rs[:n]
+    return Packing(
+        x=xs[:n].copy(),
+        r=rs[:n].copy(),
+        width=float(width),
+        height=float(height),
+        class_edges=np.array([d.min(), d.max()]),
+    )
+
+
+def paper_discs(seed: int) -> np.ndarray:
+    """(264,) radii (in) of the paper's gradation (84 + 148 + 32 discs)."""
+    from ..model.gradation import PAPER1987_CLASSES
+
+    rng = np.random.default_rng(seed)
+    return np.concatenate([rng.uniform(lo, hi, n) for n, lo, hi in PAPER1987_CLASSES]) / 2
+
+
+def relaxed_points(n: int, seed: int, gap: tuple[float, float] = (0.02, 0.1)) -> Packing:
+    """A low-coordination packing: ``n`` random points in a square relaxed by a few sweeps of
+    short-range repulsion, then discs grown one at a time in random order, each as large as its
+    neighbors (grown ones at their size, the others at half the distance) and the walls allow,
+    less a random gap of ``gap`` times that size: polydisperse, each disc close to at least one
+    neighbor, many with only two or three (mechanisms)."""
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(seed)
+    side = float(np.sqrt(n))
+    x = rng.uniform(0, side, size=(n, 2))
+    for _ in range(6):
+        d, k = cKDTree(x).query(x, k=4)
+        push = np.zeros_like(x)
+        for c in range(1, 4):
+            dc = d[:, c : c + 1]
+            push += (x - x[k[:, c]]) / np.maximum(dc, 1e-9) * np.maximum(0.0, 1.0 - dc)
+        x = np.clip(x + 0.25 * push, 0.2, side - 0.2)
+    d, k = cKDTree(x).query(x, k=9)
+    wall = np.minimum.reduce([x[:, 0], x[:, 1], side - x[:, 0], side - x[:, 1]])
+    r = np.zeros(n)
+    for p in rng.permutation(n):
+        room = np.where(r[k[p, 1:]] > 0, d[p, 1:] - r[k[p, 1:]], d[p, 1:] / 2).min()
+        r[p] = min(room, wall[p]) * (1 - rng.uniform(*gap))
+    return Packing(
+        x=x, r=r, width=side, height=side, class_edges=np.array([2 * r.min(), 2 * r.max()])
+    )
+
+
 def paper(**values: Any) -> Specimen:
     return build(default_scene().with_values(**{"notch.depth": 4.0, **values}))
 

@@ -1,0 +1,77 @@
+"""Checks that keep a wrong answer from being written: before the run and at every event.
+
+Before the run (``check_material``, ``check_carries``): material magnitudes inside a documented
+range, and an initial secant stiffness P0 = P/w that is a real load path, not roundoff through a
+mechanism. At every state (engine.py): the equilibrium residual, and Clapeyron's energy identity
+P w = u^T K u = sum of k v^2 over the springs (a solution with a huge mechanism component passes
+the residual but not this). At every event: w finite and within the specimen's size, 0 <= P_after
+<= P_peak (1 + tol), the released energy >= 0. A failed check is an error naming the event.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import RigidintError
+
+#: documented material range (psi): E from soft gels to beyond diamond (1.5e8 psi), with room
+#: for other consistent unit systems; the ratios keep the linear algebra well scaled
+E_RANGE = (1e-3, 1e12)
+G_OVER_E = (1e-4, 1e2)
+FT_OVER_E = (1e-9, 1e-1)
+#: P0 below this fraction of E * t * width / height (a homogeneous plate) is roundoff through
+#: a mechanism, not a load path (real specimens, notched and sparse ones included: above 1e-3)
+CARRY_TOL = 1e-7
+#: relative tolerance of the per-event checks (P_after <= P_peak (1 + tol), energy identity)
+EVENT_TOL = 1e-8
+ENERGY_TOL = 1e-8
+
+
+def check_material(E: float, G: float, ft: float) -> None:
+    """Refuse material magnitudes outside the documented range (one line naming the key)."""
+    lo, hi = E_RANGE
+    if not (np.isfinite(E) and lo <= E <= hi):
+        raise RigidintError(f"material.E: must be in [{lo:g}, {hi:g}] psi, got {E:g}")
+    lo, hi = G_OVER_E
+    if not (np.isfinite(G) and lo <= G / E <= hi):
+        raise RigidintError(
+            f"material.G: G/E must be in [{lo:g}, {hi:g}], got G = {G:g} (G/E = {G / E:.3g})"
+        )
+    lo, hi = FT_OVER_E
+    if not (np.isfinite(ft) and lo <= ft / E <= hi):
+        raise RigidintError(
+            f"material.ft: ft/E must be in [{lo:g}, {hi:g}], got ft = {ft:g} (ft/E = {ft / E:.3g})"
+        )
+
+
+def plate_stiffness(spec) -> float:
+    """lbf/in: E * t * width / height, the secant stiffness of a homogeneous plate."""
+    p = spec.packing
+    return spec.material.E * spec.thickness * p.width / p.height
+
+
+def check_carries(P0: float, spec) -> None:
+    """Refuse a specimen that carries (almost) nothing: its top moves without deforming any
+    interface (a mechanism on the load path)."""
+    scale = plate_stiffness(spec)
+    if not (np.isfinite(P0) and P0 > CARRY_TOL * scale):
+        raise RigidintError(
+            f"specimen: carries (almost) nothing: its initial stiffness P/w = {P0:.3g} lbf/in is "
+            f"{abs(P0) / scale:.1g} of E*t*width/height (its load path is a mechanism: the top "
+            "moves without deforming any interface); raise interfaces.beta, pack the particles "
+            "denser or make the notch shallower"
+        )
+
+
+def check_event(index: int, w: float, P_peak: float, P_after: float, w_bound: float) -> None:
+    """The per-event invariants; an error names the event and the check that failed."""
+    where = f"solver: event {index}: "
+    if not (np.isfinite(w) and 0 < w <= w_bound):
+        raise RigidintError(where + f"w = {w:.3g} in is not in (0, {w_bound:.3g}]")
+    if not (np.isfinite(P_peak) and P_peak > 0):
+        raise RigidintError(where + f"P_peak = {P_peak:.3g} lbf is not positive")
+    if not (np.isfinite(P_after) and -EVENT_TOL * P_peak <= P_after <= P_peak * (1 + EVENT_TOL)):
+        raise RigidintError(
+            where + f"P_after = {P_after:.6g} lbf is not in [0, P_peak = {P_peak:.6g}]: cracking "
+            "cannot stiffen the specimen"
+        )

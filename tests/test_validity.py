@@ -1,0 +1,222 @@
+"""Never a silent wrong answer: the failing cases of issue 10, each refused or exact.
+
+Floppy random packings and a near-through notch carry (almost) nothing: every engine refuses them
+with the same one-line verdict. Material magnitudes outside the documented range are refused;
+inside it, at its edges, the engines agree event by event. No library prints to the terminal.
+"""
+
+import json
+
+import numpy as np
+import pytest
+from helpers import lattice_specimen
+
+from rigidint.cli.main import main
+from rigidint.errors import RigidintError
+from rigidint.model.network import build_network
+from rigidint.model.pipeline import build
+from rigidint.model.specimen import Material, Notch, build_specimen
+from rigidint.scene import default_scene
+from rigidint.solve import checks
+from rigidint.solve.engine import Engine
+from rigidint.solve.events import StopRules
+from rigidint.solve.solvers import available_engines
+from rigidint.studies.stress import paper_discs, random_sequential, relaxed_points
+
+ENGINES = available_engines()
+
+
+def floppy_rsa(seed: int):
+    """The paper's 264 discs dropped at random in a 23 in square (area fraction ~0.36),
+    beta 1.5, 5 in notch: the issue's floppy network."""
+    p = random_sequential(paper_discs(seed), 23.0, 23.0, seed)
+    return build_specimen(p, build_network(p, 1.5), Material(), Notch(5.0))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 6])
+def test_floppy_random_packing_is_refused_by_every_engine(seed):
+    spec = floppy_rsa(seed)
+    assert 0.3 < np.pi * np.sum(spec.packing.r**2) / 23.0**2 < 0.4
+    for name in ENGINES:
+        with pytest.raises(RigidintError, match="carries \\(almost\\) nothing"):
+            Engine(spec, StopRules(max_events=50), name)
+
+
+def test_near_through_notch_is_refused_by_every_engine():
+    spec = build(default_scene().with_values(**{"notch.depth": 14.5}))
+    for name in ENGINES:
+        with pytest.raises(RigidintError, match="carries \\(almost\\) nothing"):
+            Engine(spec, StopRules(max_events=50), name)
+
+
+def test_refusal_on_the_command_line_is_one_line_and_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "o"
+    rc = main(["run", "paper1987", "--set", "notch.depth=14.5", "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 2 and not out.exists()
+    assert len(err.strip().splitlines()) == 1 and "carries (almost) nothing" in err
+
+
+@pytest.mark.parametrize(
+    "key,value",
+    [
+        ("ft", 1e308),
+        ("E", 1e-308),
+        ("ft", 1e-308),
+        ("G", 1.2e29),
+        ("E", 1e308),
+        ("G", 1e12),
+    ],
+)
+def test_material_outside_the_documented_range_is_refused(key, value, tmp_path, capsys):
+    with pytest.raises(RigidintError, match=f"material.{key}"):
+        default_scene().with_values(**{f"material.{key}": value})
+    # and where a specimen is built in code, the engine refuses it too
+    m = {"E": 2.84e6, "G": 1.42e6, "ft": 355.0, key: value}
+    p = lattice_specimen(4, 4).packing
+    with np.errstate(all="ignore"):
+        spec = build_specimen(p, build_network(p, 1.2), Material(**m), Notch(0.0))
+    with pytest.raises(RigidintError, match=f"material.{key}"):
+        Engine(spec)
+    rc = main(["run", "lattice", "--set", f"material.{key}={value!r}", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert rc == 2 and len(err.strip().splitlines()) == 1 and f"material.{key}" in err
+
+
+@pytest.mark.parametrize(
+    "E,G,ft",
+    [
+        (2.84e6, 2.84e6 * checks.G_OVER_E[1], 355.0),
+        (2.84e6, 2.84e6 * checks.G_OVER_E[0], 355.0),
+        (checks.E_RANGE[0], checks.E_RANGE[0] / 2, checks.E_RANGE[0] * checks.FT_OVER_E[0]),
+        (checks.E_RANGE[1], checks.E_RANGE[1] / 2, checks.E_RANGE[1] * checks.FT_OVER_E[1]),
+    ],
+)
+def test_engines_agree_at_the_edges_of_the_material_range(E, G, ft):
+    spec = lattice_specimen(7, 8, material=Material(E, G, ft))
+    runs = {n: list(Engine(spec, StopRules(max_events=400), n).run()) for n in ENGINES}
+    ref = runs["reference"]
+    peak = max(e.P_peak for e in ref)
+    for name in ENGINES[1:]:
+        assert [e.cracked for e in runs[name]] == [e.cracked for e in ref]
+        for a, b in zip(ref, runs[name], strict=True):
+            assert abs(a.P_peak - b.P_peak) <= 1e-9 * peak
+            assert abs(a.P_after - b.P_after) <= 1e-9 * peak
+    # results scale exactly with the material: w with ft/E, P with ft
+    base = list(Engine(lattice_specimen(7, 8), StopRules(max_events=400), "lowrank").run())
+    if G / E == 0.5:
+        m0 = Material()
+        assert [e.cracked for e in base] == [e.cracked for e in ref]
+        assert ref[0].w == pytest.approx(base[0].w * (ft / E) / (m0.ft / m0.E), rel=1e-9)
+        assert ref[0].P_peak == pytest.approx(base[0].P_peak * ft / m0.ft, rel=1e-9)
+
+
+def test_summary_is_strict_json(tmp_path):
+    out = tmp_path / "o"
+    assert main(["run", "lattice", "--out", str(out), "--quiet"]) == 0
+
+    def refuse(name):
+        raise ValueError(f"non-strict JSON constant {name}")
+
+    data = json.loads((out / "summary.json").read_text(), parse_constant=refuse)
+    assert data["numerics"]["max_energy_identity_error"] < checks.ENERGY_TOL
+
+
+def test_per_event_checks_refuse_what_cracking_cannot_do():
+    checks.check_event(1, 1e-3, 100.0, 60.0, 16.0)  # a plain event passes
+    with pytest.raises(RigidintError, match="P_after"):
+        checks.check_event(3, 1e-3, 100.0, 100.1, 16.0)  # cracking stiffened it
+    with pytest.raises(RigidintError, match="P_after"):
+        checks.check_event(3, 1e-3, 100.0, -1.0, 16.0)
+    with pytest.raises(RigidintError, match="w = "):
+        checks.check_event(3, 4.4e9, 115.0, 50.0, 23.0)  # the issue's w = 4.4e9 in
+    with pytest.raises(RigidintError, match="w = "):
+        checks.check_event(3, float("nan"), 115.0, 50.0, 23.0)
+
+
+@pytest.fixture(scope="module")
+def low_coordination():
+    """~900 relaxed random points, polydisperse, beta 1.3: mechanisms from the start."""
+    p = relaxed_points(900, 1, (0.005, 0.03))
+    return build_specimen(p, build_network(p, 1.3), Material(), Notch(p.width / 4))
+
+
+def test_mechanisms_are_pinned_quietly_and_engines_agree(low_coordination, capfd):
+    spec = low_coordination
+    runs = {}
+    for name in ENGINES:
+        eng = Engine(spec, StopRules(max_events=150), name)
+        runs[name] = (list(eng.run()), eng.numerics())
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""  # CHOLMOD's "not positive definite" is caught, not printed
+    ref, num_ref = runs["reference"]
+    assert num_ref["mechanisms_pinned"] > 0
+    assert len(ref) > 50
+    for name in ENGINES[1:]:
+        hist, num = runs[name]
+        assert num["regularized_solves"] == 0 and num["mechanisms_pinned"] > 0
+        assert num["solver_messages_captured"] >= 0
+        assert len(hist) == len(ref)
+        assert [e.cracked for e in hist] == [e.cracked for e in ref]
+        assert [e.left for e in hist] == [e.left for e in ref]
+        # the secant stiffness P/w against the initial one: near separation (P/w ~ 1e-7 of P0,
+        # w ~ 1000 w_peak) an error of 1e-10 P0 in P/w is 1e-7 of the peak load in P
+        P0 = ref[0].P_peak / ref[0].w
+        for a, b in zip(ref, hist, strict=True):
+            assert abs(a.P_after - b.P_after) / a.w < 1e-9 * P0
+            assert abs(a.P_peak - b.P_peak) / a.w < 1e-9 * P0
+
+
+def test_resource_guard_estimates_the_count_and_refuses_what_does_not_fit(tmp_path, capsys):
+    from rigidint.solve import guard
+    from rigidint.studies.bench import generated_scene
+
+    scene = generated_scene(3000)
+    n = guard.particle_count(scene)
+    actual = build(scene).n_generated
+    assert 0.7 < n / actual < 1.3
+    assert guard.particle_count(default_scene()) == 264
+    huge = default_scene().with_values(
+        **{
+            "particles.gradation": "fuller",
+            "particles.d_min": 0.25,
+            "particles.d_max": 1.0,
+            "specimen.width": 1e4,
+            "specimen.height": 1e4,
+        }
+    )
+    assert guard.particle_count(huge) > 1e8
+    with pytest.raises(RigidintError, match="too large"):
+        guard.check_resources(huge, available=64e9)
+    assert guard.check_resources(scene, available=64e9).particles == n  # fits
+    assert guard.check_resources(huge, force=True, available=1.0).particles > 1e8
+    out = tmp_path / "o"
+    rc = main(
+        [
+            "run",
+            "paper1987",
+            "--set",
+            "specimen.width=1e4",
+            "--set",
+            "specimen.height=1e4",
+            "--set",
+            "particles.gradation='fuller'",
+            "--out",
+            str(out),
+        ]
+    )
+    err = capsys.readouterr().err
+    assert rc == 2 and not out.exists()
+    assert len(err.strip().splitlines()) == 1 and "--force" in err
+
+
+def test_progress_bars_only_on_a_terminal(capsys):
+    from rigidint.cli import progress
+
+    assert not progress.enabled(quiet=False)  # pytest's stderr is not a terminal
+    with progress.stage("building", on=False):
+        pass
+    bar = progress.EventBar(None, on=False)
+    bar.update(None)
+    bar.close()
+    assert capsys.readouterr().err == ""
