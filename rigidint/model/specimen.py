@@ -108,7 +108,8 @@ class Support:
             return x - R < 0
         if reg == "right":
             return x + R > packing.width
-        x0, y0, x1, y1 = reg  # type: ignore[misc]
+        assert not isinstance(reg, str)
+        x0, y0, x1, y1 = reg
         return (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
 
 
@@ -361,11 +362,11 @@ def build_specimen(
     if on_edge:
         strength = np.where(point[network.j[nid]], boundary_strength * strength, strength)
     if bonded_layer > 0:
-        c = network.c[nid]
+        centers = network.c[nid]
         near = np.zeros(len(nid), bool)
         for sup in supports:
             if sup.acts:
-                near |= sup.distance(c, W, H) < bonded_layer
+                near |= sup.distance(centers, W, H) < bonded_layer
         strength = np.where(near, np.inf, strength)
     return Specimen(
         packing=packing,
