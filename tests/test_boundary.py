@@ -16,16 +16,6 @@ from rigidint.solve.solvers import available_engines
 FAST = available_engines()[1:]  # lowrank always; cholmod where scikit-sparse is installed
 PAPER = {"notch.depth": 4.0}
 INTERFACES = {**PAPER, "specimen.boundary": "interfaces"}
-CLAMPED = """
-[[supports]]
-region = "bottom"
-ux = "fixed"
-uy = "fixed"
-[[supports]]
-region = "top"
-ux = "fixed"
-uy = "load"
-"""
 ROTATION = """
 [[supports]]
 region = "bottom"
@@ -133,19 +123,6 @@ def run_all(spec, stop):
 @pytest.mark.parametrize("name,values", list(cases()))
 def test_fast_engines_equal_the_reference_with_every_option(name, values):
     run_all(build(scene(**values)), StopRules(w_max_over_peak=6.0, max_events=90))
-
-
-@pytest.mark.parametrize("boundary", ["particles", "interfaces"])
-def test_clamped_loaded_grips(tmp_path, boundary):
-    """u_x fixed and u_y = w on the same particles: loaded (not also 'supported'), and runs."""
-    sc = with_supports(tmp_path, CLAMPED, **PAPER, **{"specimen.boundary": boundary})
-    spec = build(sc)
-    top_ux = 3 * spec.top
-    assert np.all(np.isin(top_ux, spec.fixed_dofs))
-    assert np.all(np.isin(3 * spec.top + 1, spec.loaded_dofs))
-    assert not np.intersect1d(spec.top, spec.bottom).size
-    hist = run_all(spec, StopRules(w_max_over_peak=3.0, max_events=60))
-    assert hist[0].P_peak > 0
 
 
 def test_bonded_layer_never_cracks():

@@ -86,3 +86,69 @@ def test_bad_supports(tmp_path, text, name):
     f.write_text(text)
     with pytest.raises(RigidintError, match=re.escape(name)):
         load_scene(f)
+
+
+CLAMPED_GRIPS = """
+[notch]
+depth = 4.0
+[[supports]]
+region = "bottom"
+ux = "fixed"
+uy = "fixed"
+[[supports]]
+region = "top"
+ux = "fixed"
+uy = "load"
+"""
+
+
+@pytest.mark.parametrize("boundary", ["particles", "interfaces"])
+def test_clamped_loaded_grips(tmp_path, boundary):
+    """u_x fixed and u_y = w on the same particles: they are loaded (not also 'supported'), the
+    run goes, and the fast engines follow the reference."""
+    f = tmp_path / "clamped.toml"
+    f.write_text(CLAMPED_GRIPS)
+    spec = build(load_scene(f).with_values(**{"specimen.boundary": boundary}))
+    assert len(spec.top) and len(spec.bottom) and not np.intersect1d(spec.top, spec.bottom).size
+    assert np.all(np.isin(3 * spec.top, spec.fixed_dofs))  # u_x held
+    assert np.all(np.isin(3 * spec.top + 1, spec.loaded_dofs))  # u_y = w
+    assert np.all(np.isin(3 * spec.bottom, spec.fixed_dofs))
+    stop = StopRules(w_max_over_peak=3.0, max_events=50)
+    ref = list(Engine(spec, stop, "reference").run())
+    fast = list(Engine(spec, stop).run())
+    assert len(ref) > 10 and [e.cracked for e in ref] == [e.cracked for e in fast]
+    assert np.allclose([e.P_peak for e in ref], [e.P_peak for e in fast], rtol=1e-9)
+    # clamping the grips laterally stiffens the specimen against the free-sliding ones
+    free = build(default_scene().with_values(**{"notch.depth": 4.0, "specimen.boundary": boundary}))
+    k_clamped = ref[0].P_peak / ref[0].w
+    k_free = Engine(free, StopRules(max_events=1)).step()
+    assert k_free is not None and k_clamped > k_free.P_peak / k_free.w
+
+
+def test_boxes_ignore_the_boundary_way(beam):
+    """Box regions prescribe disc centers in both ways: the beam is the same specimen."""
+    scene, spec = beam
+    other = build(scene.with_values(**{"specimen.boundary": "interfaces"}))
+    assert other.packing.n == spec.packing.n and not other.is_boundary.any()
+    assert np.array_equal(other.fixed_dofs, spec.fixed_dofs)
+    assert np.array_equal(other.loaded_dofs, spec.loaded_dofs)
+    assert np.array_equal(other.strength, spec.strength)
+
+
+def test_bonded_layer_about_boxes(beam):
+    scene, spec = beam
+    L = 1.0
+    bonded = build(scene.with_values(**{"specimen.bonded_layer": L}))
+    c = bonded.network.c[bonded.network_id]
+    near = np.zeros(bonded.m, bool)
+    for sup in bonded.supports:
+        x0, y0, x1, y1 = sup.region
+        dx = np.maximum(np.maximum(x0 - c[:, 0], c[:, 0] - x1), 0)
+        dy = np.maximum(np.maximum(y0 - c[:, 1], c[:, 1] - y1), 0)
+        near |= np.hypot(dx, dy) < L
+    assert near.any() and np.array_equal(bonded.bonded, near)
+    stop = StopRules(max_events=40)
+    ref = list(Engine(bonded, stop, "reference").run())
+    fast = list(Engine(bonded, stop).run())
+    assert [e.cracked for e in ref] == [e.cracked for e in fast]
+    assert not near[[i for e in ref for i in e.cracked]].any()
