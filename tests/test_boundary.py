@@ -172,3 +172,90 @@ def test_rotation_on_an_edge_of_interfaces_is_refused(tmp_path):
     sc = with_supports(tmp_path, ROTATION, **INTERFACES)
     with pytest.raises(RigidintError, match=re.escape("supports[0].rotation")):
         build(sc)
+
+
+def test_an_independent_implementation_of_the_readme_conventions_gets_the_same_events():
+    """Boundary interfaces built from the README's words alone on top of the independent
+    model's dense assembly (tests/independent_model.py): same interfaces, same events."""
+    from independent_model import assemble, build_interfaces, notch_cut_mask, relative_displacements
+    from independent_model import solve as dense_solve
+
+    s = 2.5
+    sc = scene(**INTERFACES, **{"specimen.boundary_strength": s})
+    spec = build(sc)
+    nd, H = spec.n_generated, spec.packing.height
+    x, y, r = spec.packing.x[:nd, 0], spec.packing.x[:nd, 1], spec.packing.r[:nd]
+    m = spec.material
+    g = build_interfaces(x, y, r, beta=1.2, E=m.E, G=m.G, ft=m.ft, thickness=1.0)
+    g = {k: v[~notch_cut_mask(g, x, y, 4.0, H / 2)] for k, v in g.items()}
+    # boundary interfaces: bottom then top, by disc id; the point of each gets id nd + k
+    R = 1.2 * r
+    disc, dist, ny = [], [], []
+    for edge_d, normal_y in ((y, -1.0), (H - y, 1.0)):
+        ids = np.flatnonzero(edge_d < R)
+        disc += ids.tolist()
+        dist += edge_d[ids].tolist()
+        ny += [normal_y] * len(ids)
+    disc, dist, ny = np.array(disc), np.array(dist), np.array(ny)
+    A = 2 * np.sqrt(R[disc] ** 2 - dist**2)
+    h = dist - r[disc]
+    nb = len(disc)
+    b = {
+        "i": disc,
+        "j": nd + np.arange(nb),
+        "nx": np.zeros(nb),
+        "ny": ny,
+        "ai": dist,
+        "aj": np.zeros(nb),
+        "A": A,
+        "h": h,
+        "kn": m.E * A / h,
+        "kt": m.G * A / h,
+        "Rv": s * m.ft * A,
+    }
+    # pruning on disc-disc interfaces only; a point goes with its disc
+    alive = np.ones(nd, bool)
+    while True:
+        live = alive[g["i"]] & alive[g["j"]]
+        deg = np.bincount(g["i"][live], minlength=nd) + np.bincount(g["j"][live], minlength=nd)
+        if not np.any(alive & (deg < 2)):
+            break
+        alive &= deg >= 2
+    g = {k: v[alive[g["i"]] & alive[g["j"]]] for k, v in g.items()}
+    b = {k: v[alive[b["i"]]] for k, v in b.items()}
+    geom = {k: np.concatenate([g[k], b[k]]) for k in g}
+    n = nd + nb
+    bottom_pts, top_pts = b["j"][b["ny"] < 0], b["j"][b["ny"] > 0]
+    px = np.concatenate([x, x[disc]])
+    anchor = bottom_pts[np.lexsort((bottom_pts, px[bottom_pts]))[0]]
+    assert anchor == spec.anchor
+    # (the anchor's component is everything here: the same interfaces as the specimen's)
+    pairs = sorted(zip(geom["i"].tolist(), geom["j"].tolist(), strict=True))
+    assert pairs == sorted(zip(spec.i.tolist(), spec.j.tolist(), strict=True))
+    points = np.concatenate([bottom_pts, top_pts])
+    fixed = np.concatenate([[3 * anchor], 3 * points + 2, 3 * bottom_pts + 1, 3 * top_pts + 1])
+    values = np.concatenate([np.zeros(1 + len(points) + len(bottom_pts)), np.ones(len(top_pts))])
+    # the secant loop (MODEL.md steps 1-3), dense and from scratch at every event
+    used = np.unique(np.concatenate([geom["i"], geom["j"]]))
+    cracked = np.zeros(len(geom["i"]), bool)
+    eng = Engine(spec, StopRules(max_events=40), "reference")
+    key = {p: k for k, p in enumerate(zip(spec.i.tolist(), spec.j.tolist(), strict=True))}
+    for ev in eng.run():
+        K = assemble(geom, n, cracked)
+        dofs = np.concatenate([3 * used, 3 * used + 1, 3 * used + 2])
+        dead = np.setdiff1d(np.arange(3 * n), dofs)  # dropped discs: held, they carry nothing
+        u = dense_solve(K, np.concatenate([fixed, dead]), np.concatenate([values, 0 * dead]))
+        assert u is not None
+        Qn = geom["kn"] * relative_displacements(geom, u)[0]
+        sv = np.where(~cracked & (Qn > 0), Qn / geom["Rv"], -np.inf)
+        Y = sv.max()
+        new = np.flatnonzero(sv >= Y * (1 - 1e-9))
+        P = float(np.sum((K @ u)[3 * top_pts + 1]))
+        assert sorted(key[(int(geom["i"][e]), int(geom["j"][e]))] for e in new) == sorted(
+            ev.cracked
+        )
+        assert ev.P_peak == pytest.approx(P / Y, rel=1e-9) and ev.w == pytest.approx(1 / Y)
+        cracked[new] = True
+        if ev.left:
+            break
+    assert ev.index > 20
