@@ -11,6 +11,7 @@ from rigidint.model.pipeline import build, make_engine
 from rigidint.scene import default_scene, load_scene
 from rigidint.solve.engine import Engine
 from rigidint.solve.events import StopRules
+from rigidint.solve.solvers import available_engines
 
 ROOT = Path(__file__).resolve().parents[1]
 TENSION_TOML = """
@@ -115,9 +116,11 @@ def test_clamped_loaded_grips(tmp_path, boundary):
     assert np.all(np.isin(3 * spec.bottom, spec.fixed_dofs))
     stop = StopRules(w_max_over_peak=3.0, max_events=50)
     ref = list(Engine(spec, stop, "reference").run())
-    fast = list(Engine(spec, stop).run())
-    assert len(ref) > 10 and [e.cracked for e in ref] == [e.cracked for e in fast]
-    assert np.allclose([e.P_peak for e in ref], [e.P_peak for e in fast], rtol=1e-9)
+    assert len(ref) > 10
+    for engine in available_engines()[1:]:
+        fast = list(Engine(spec, stop, engine).run())
+        assert [e.cracked for e in ref] == [e.cracked for e in fast], engine
+        assert np.allclose([e.P_peak for e in ref], [e.P_peak for e in fast], rtol=1e-9)
     # clamping the grips laterally stiffens the specimen against the free-sliding ones
     free = build(default_scene().with_values(**{"notch.depth": 4.0, "specimen.boundary": boundary}))
     k_clamped = ref[0].P_peak / ref[0].w
