@@ -122,7 +122,9 @@ class Specimen:
     """Everything the engine needs, over the interfaces that exist (after notch and pruning).
 
     Interface ids 0..m-1 index the arrays below (lexicographic (i, j) order over existing ones);
-    ``network_id`` maps them back to the Network. Particle ids stay those of the Packing.
+    ``network_id`` maps them back to the Network. Particle ids stay those of the Packing; with
+    ``boundary = "interfaces"`` ``packing`` and ``network`` are the input ones with the boundary
+    interfaces' center points (radius 0, ids from ``n_discs`` on) and those interfaces added.
     """
 
     packing: Packing
