@@ -31,7 +31,7 @@ def markdown(num: dict[str, Any], files: list[str]) -> str:
         "",
         "| quantity | value |",
         "|---|---|",
-        f"| particles (kept / generated) | {c['kept']} / {c['particles']} |",
+        f"| particles (kept / generated) | {c['kept']} / {c['generated']} |",
         f"| interfaces (cut by the notch) | {c['interfaces']} ({c['cut_by_notch']}) |",
         f"| events, cracked interfaces, particles that left | {c['events']}, {c['cracked']}, "
         f"{c['left']} |",

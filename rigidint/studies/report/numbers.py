@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from ...summary import summary
 from ..fpz import NEAR_TIP, W_F_AT, SeedStudy, crack_direction, nan_stats
 from .run import RunResult
 
@@ -15,35 +16,22 @@ def summarize(res: RunResult, study: SeedStudy | None = None) -> dict[str, Any]:
     hist = eng.history
     P_max, w_pk = eng.peak
     final = hist[-1]
+    base = summary(res.sim)  # the run's own summary (summary.json), then the report's numbers
     out: dict[str, Any] = {
-        "title": res.scene.title,
+        "title": base["title"],
         "scene": res.scene.source,
-        "seed": res.scene["particles"]["seed"],
-        "counts": {
-            "particles": spec.n_generated,
-            "kept": spec.n_kept,
-            "interfaces": spec.m,
-            "cut_by_notch": int(spec.cut.sum()),
-            "events": len(hist),
-            "cracked": int(sum(len(ev.cracked) for ev in hist)),
-            "left": int(sum(len(ev.left) for ev in hist)),
-        },
-        "specimen": {"width": spec.packing.width, "height": spec.packing.height},
+        "seed": base["seed"],
+        "counts": base["counts"],
+        "specimen": base["specimen"],
         "d_max": res.d_max,
         # the process zone is measured across the median crack path, which runs along this axis
         "crack_along": "y" if crack_direction(spec)[1] else "x",
         "boundary": spec.boundary,
         "boundary_interfaces": int(spec.is_boundary.sum()),
         "bonded_interfaces": int(spec.bonded.sum()),
-        "stop_reason": eng.stop_reason,
-        "peak": {"P": P_max, "w": w_pk},
-        "final": {
-            "w": final.w,
-            "w_over_peak": final.w / w_pk,
-            "P_after": final.P_after,
-            "W_f": final.W_f,
-            "energy_released": final.energy_released,
-        },
+        "stop_reason": base["stop_reason"],
+        "peak": base["peak"],
+        "final": {**base["final"], "w_over_peak": final.w / w_pk},
         "instants": [
             {
                 "number": z.instant.number,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+from ...api import Simulation
 from ...errors import RigidintError
 from ...model.specimen import Specimen
 from ...scene import Scene
@@ -16,17 +17,25 @@ from ..fpz import InstantZone, largest_diameter, run_instants
 class RunResult:
     """A finished run of a scene with its instants."""
 
-    scene: Scene
-    spec: Specimen
-    engine: Engine
+    sim: Simulation
     d_max: float  # in
     zones: list[InstantZone]
     seconds: float  # build + run
 
+    @property
+    def scene(self) -> Scene:
+        return self.sim.scene
+
+    @property
+    def spec(self) -> Specimen:
+        return self.sim.specimen
+
+    @property
+    def engine(self) -> Engine:
+        return self.sim.engine
+
 
 def run(scene: Scene) -> RunResult:
-    from ...api import Simulation
-
     t0 = time.perf_counter()
     sim = Simulation(scene)
     sim.run()
@@ -37,7 +46,7 @@ def run(scene: Scene) -> RunResult:
         )
     d_max = largest_diameter(scene, spec)
     zones = run_instants(spec, eng, d_max)
-    return RunResult(scene, spec, eng, d_max, zones, time.perf_counter() - t0)
+    return RunResult(sim, d_max, zones, time.perf_counter() - t0)
 
 
 def parse_seeds(text: str) -> list[int]:
