@@ -35,6 +35,7 @@ class Viewer:
         self.units: Units = US
         self._lock = threading.Lock()
         self._selection: Pick | None = None
+        self._sel_spec: object | None = None  # the specimen the selection belongs to
         self.view = View(target, on_click=self.click)
         self.panel = Panel(self)
         if isinstance(target, viser.ClientHandle):
@@ -47,6 +48,8 @@ class Viewer:
 
     def on_frame(self, frame: Frame) -> None:
         with self._lock:
+            if self._selection is not None and frame.spec is not self._sel_spec:
+                self._selection = None  # another specimen: its ids mean other things
             sel = self._selection
             with self.target.atomic():
                 self.view.update(frame, sel)
@@ -74,11 +77,13 @@ class Viewer:
         frame = self.session.last_frame
         if frame is None:
             return
-        self.select(pick(frame.spec, (x, y)))
+        self.select(pick(frame.spec, (x, y)), frame.spec)
 
-    def select(self, sel: Pick | None) -> None:
+    def select(self, sel: Pick | None, spec: object | None = None) -> None:
         with self._lock:
             self._selection = sel
+            frame = self.session.last_frame
+            self._sel_spec = spec if spec is not None else (frame.spec if frame else None)
         self.redraw()
 
     @property

@@ -305,6 +305,16 @@ def test_click_picks_particles_and_interfaces(app):
     assert not v.view.selection.visible
 
 
+def test_a_selection_is_dropped_with_its_specimen(app):
+    s, v = app.shared, app.viewer
+    v.click(*s.last_frame.spec.packing.x[5])
+    assert v.selection is not None
+    v.panel.seed.value = "4"  # another packing: particle ids mean other particles
+    assert s.wait_idle(20)
+    assert v.selection is None and not s.info()["error"]
+    assert "Click a particle" in v.panel.selection.content
+
+
 def test_units_switch_to_si(app):
     s, v = app.shared, app.viewer
     s.step(3)

@@ -188,6 +188,12 @@ def test_first_visit_every_path_and_reset_equals_a_fresh_server(browser, servers
     assert page.get_by_text(SCENE.description.split("\n")[0][:40]).first.is_visible()
     text = wait_status(page, r"Event 0 of 0")
     assert "paused" in text
+    size = (
+        page.locator("p")
+        .filter(has_text=" interfaces")
+        .first.evaluate("e => parseFloat(getComputedStyle(e).fontSize)")
+    )
+    assert size >= 14.0
     check_picture(v)
     step_button(page).click()
     wait_status(page, r"Event 1 of 1\b")
@@ -284,10 +290,18 @@ def test_private_sessions_and_a_shared_one_with_lock(browser, servers):
     assert "Event 0 of 0" in status(b) and vb.session.info()["events"] == 0
     a.close()
     wait_for(lambda: va.session._thread.is_alive() is False, 10, "the closed session")
-    shared = servers(sessions="shared")
+    shared = servers(sessions="shared", speed=15.0)
     c, vc = open_page(browser, shared)
-    d, vd = open_page(browser, shared)
+    button(c, "Run").click()
+    wait_for(lambda: vc.session.info()["events"] >= 5, 20, "a run under way")
+    d, vd = open_page(browser, shared)  # joins mid-run
     assert vc.session is vd.session
+    button(d, "Pause").click()
+    wait_status(d, r"paused|finished")
+    check_picture(vd)
+    check_picture(vc)
+    button(c, "Reset").click()
+    wait_status(d, r"Event 0 of 0")
     step_button(d).click()
     wait_status(c, r"Event 1 of 1\b")
     lock = c.get_by_label("Lock controls")
