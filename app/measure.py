@@ -30,20 +30,23 @@ from .browser import launch
 from .explorer import build_app
 
 WATCH = """() => {
-  const p = [...document.querySelectorAll('p')].find(e => / interfaces/.test(e.innerText));
+  // the status is an HTML element whose content is replaced on each update: watch its parent
+  const p = [...document.querySelectorAll('p')].find(e => /\\d+ interfaces/.test(e.innerText));
+  const box = p.parentElement;
   window.__times = []; window.__texts = []; window.__t0 = null; window.__t2 = null;
-  let last = p.innerText;
+  let last = box.innerText;
   if (window.__obs) window.__obs.disconnect();
   window.__obs = new MutationObserver(() => {
     const t = performance.now();
-    if (p.innerText === last) return;
-    last = p.innerText;
+    const text = box.innerText;
+    if (text === last) return;
+    last = text;
     window.__times.push(t); window.__texts.push(last);
     if (window.__t0 !== null && window.__t2 === null)
       requestAnimationFrame(() => requestAnimationFrame(() => {
         window.__t2 = performance.now(); }));
   });
-  window.__obs.observe(p, {childList: true, subtree: true, characterData: true});
+  window.__obs.observe(box, {childList: true, subtree: true, characterData: true});
 }"""
 
 
@@ -211,7 +214,7 @@ def measure_browser(changes: int) -> None:
                     t0 = page.evaluate("() => window.__t0")
                     handle.value = round(val, 2) if isinstance(val, float) else val
                     try:
-                        page.wait_for_function("() => window.__t2 !== null", timeout=10000)
+                        page.wait_for_function("() => window.__t2 !== null", timeout=5000)
                     except Exception:
                         lat.append(float("inf"))
                         continue

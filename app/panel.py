@@ -25,11 +25,12 @@ from . import export, plots
 from .layers import BAND_LABELS, BAND_WIDTH, COLORS
 from .session import MAX_SPEED, Frame
 from .units import UNITS
-from .words import EXPLAIN, status_markdown
+from .words import EXPLAIN, status_html
 
 if TYPE_CHECKING:
     from .viewer import Viewer
 
+PLOT_EVERY_S = 0.1  # s between plot updates while running
 EVENT_HOLD_S = 0.5  # the worker leaves the event slider alone this long after a browser moved it
 SEED_MAX = 2**31 - 1
 STYLE = """<style>
@@ -120,7 +121,7 @@ class Panel:
         gui.main_panel.dock_right()
         scene = self.session.scene
         self.title = gui.add_html(title_html(scene.title or "rigidint", scene.description))
-        self.status = gui.add_markdown("Building the specimen ...")
+        self.status = gui.add_html(status_html({}, viewer.units))
         self._last: dict[str, Any] = {}
         self._event_touched = 0.0  # time.monotonic() of a browser's last event-slider change
         self.inputs: dict[str, Any] = {}  # scene key -> handle
@@ -397,7 +398,7 @@ class Panel:
         u = v.units
         live = self.session.info()
         info = dict(frame.info, cracked_now=len(frame.cracked_now))
-        text = status_markdown(info, u, live.get("error", ""))
+        text = status_html(info, u, live.get("error", ""))
         if text != self._last.get("status"):
             self.status.content = text
             self._last["status"] = text
@@ -412,7 +413,12 @@ class Panel:
             show_value(self.event, frame.shown)
         self._last["shown"] = frame.shown
         key = (frame.generation, n, frame.shown, u.name, len(frame.ghosts), id(frame.ghosts[-1:]))
-        if key != self._last.get("plots"):
+        now = time.monotonic()
+        # while running, the plots follow at most PLOT_EVERY_S (the browser redraws two canvases
+        # for each update); a frame that is not running (paused, finished) always updates them
+        due = not frame.info.get("running") or now - self._last.get("plot_t", 0.0) >= PLOT_EVERY_S
+        if key != self._last.get("plots") and due:
+            self._last["plot_t"] = now
             self._last["plots"] = key
             gkey = tuple(g.label for g in frame.ghosts) + (u.name,)
             if gkey != self._last.get("ghosts"):

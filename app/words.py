@@ -22,12 +22,13 @@ def stop_words(reason: str) -> str:
     return STOP_WORDS.get(reason, reason or "the run ended")
 
 
-def status_markdown(info: dict[str, Any], u: Units, error: str = "") -> str:
+def status_html(info: dict[str, Any], u: Units, error: str = "") -> str:
     """The status as sentences a student reads: where the run is, load and displacement in the
-    plots' units, what cracked."""
+    plots' units, what cracked. HTML, not markdown: the page re-renders it every frame, and
+    markdown is parsed again each time."""
     if not info:
         text = "Building the specimen ..."
-        return text + (f"\n\n**Could not build it:** {html.escape(error)}" if error else "")
+        return _p(text + (f"<br><b>Could not build it:</b> {html.escape(error)}" if error else ""))
     n, k = info["events"], info["shown"]
     if info.get("running"):
         where = "running"
@@ -37,7 +38,7 @@ def status_markdown(info: dict[str, Any], u: Units, error: str = "") -> str:
         where = "paused"
     lines = [
         f"{info['particles']} particles, {info['interfaces']} interfaces.",
-        f"**Event {k} of {n}** ({where}).",
+        f"<b>Event {k} of {n}</b> ({where}).",
     ]
     if k == 0:
         lines.append(
@@ -58,8 +59,12 @@ def status_markdown(info: dict[str, Any], u: Units, error: str = "") -> str:
     if n:
         lines.append(f"Highest load so far: {u.F(P_peak)} at w = {u.W(w_peak)}.")
     if error:
-        lines.append(f"**Problem:** {html.escape(error)}")
-    return "  \n".join(lines)
+        lines.append(f"<b>Problem:</b> {html.escape(error)}")
+    return _p("<br>".join(lines))
+
+
+def _p(body: str) -> str:
+    return f'<p style="font-size:14px;margin:0 0 0 8px;line-height:1.45">{body}</p>'
 
 
 EXPLAIN = """\
