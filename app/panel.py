@@ -440,6 +440,8 @@ class Panel:
 
     def sync_inputs(self, frame: Frame) -> None:
         """The inputs show the scene this session runs (or is about to build)."""
+        if self.speed.value != int(self.session.speed):  # (another browser's, in a shared one)
+            show_value(self.speed, int(self.session.speed))
         sc = self.session.scene
         key = id(sc)
         if key == self._last.get("scene"):
@@ -458,5 +460,3 @@ class Panel:
             want = not fuller or self.viewer.view_only
             if self.inputs[k].disabled != want:
                 self.inputs[k].disabled = want
-        if self.speed.value != int(self.session.speed):
-            show_value(self.speed, int(self.session.speed))
