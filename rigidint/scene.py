@@ -26,7 +26,18 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], Any]]] = {
         "thickness": (_NUM, 1.0),
     },
     "material": {"E": (_NUM, 2.84e6), "G": (_NUM, 1.42e6), "ft": (_NUM, 355.0)},
-    "interfaces": {"beta": (_NUM, 1.2)},
+    "interfaces": {
+        "beta": (_NUM, 1.2),
+        # the interface law (solve/laws.py, docs/mechanics.md); the defaults are the paper's
+        "softening": ((str,), "brittle"),
+        "G_F": (_NUM, 0.005),  # lbf/in per unit interface area
+        "teeth": ((int,), 10),
+        "shear": ((str,), "elastic"),
+        "cohesion": (_NUM, 710.0),  # psi (2 f_t)
+        "friction": (_NUM, 0.5),  # tan(phi)
+        "cracked_shear": ((str,), "keep"),
+        "closure": ((bool,), False),
+    },
     "notch": {
         "depth": (_NUM, 0.0),
         "y": ((*_NUM, str), "auto"),
@@ -297,6 +308,7 @@ def _check_ranges(v: dict[str, dict[str, Any]], base: Path) -> None:
         _positive(f"material.{k}", m[k])
     if not v["interfaces"]["beta"] > 1:
         raise RigidintError(f"interfaces.beta: must be > 1, got {v['interfaces']['beta']}")
+    _check_law(v["interfaces"])
     if v["notch"]["depth"] < 0:
         raise RigidintError(f"notch.depth: must be >= 0, got {v['notch']['depth']}")
     if v["notch"]["edge"] == "bottom" and v["notch"]["depth"] >= s["height"]:
@@ -355,3 +367,38 @@ def _check_ranges(v: dict[str, dict[str, Any]], base: Path) -> None:
         raise RigidintError(f"run.batch_tol: must be in [0, 0.5) (0 = exact), got {r['batch_tol']}")
     if r["engine"] not in ENGINES:
         raise RigidintError(f"run.engine: {r['engine']!r} unknown (engines: {', '.join(ENGINES)})")
+
+
+def _check_law(i: dict[str, Any]) -> None:
+    from .solve.laws import CRACKED_SHEAR, SHEAR, SOFTENING
+
+    for key, allowed in (
+        ("softening", SOFTENING),
+        ("shear", SHEAR),
+        ("cracked_shear", CRACKED_SHEAR),
+    ):
+        if i[key] not in allowed:
+            raise RigidintError(
+                f"interfaces.{key}: {i[key]!r} unknown (one of: {', '.join(allowed)})"
+            )
+    if not 2 <= i["teeth"] <= 1000:
+        raise RigidintError(
+            f"interfaces.teeth: must be in 2..1000 (one tooth is the brittle law), got {i['teeth']}"
+        )
+    for key in ("G_F", "cohesion", "friction"):
+        if i[key] < 0:
+            raise RigidintError(f"interfaces.{key}: must be >= 0, got {i[key]}")
+    if i["softening"] != "brittle" and not i["G_F"] > 0:
+        raise RigidintError(
+            f"interfaces.G_F: softening = {i['softening']!r} needs a fracture energy G_F > 0 "
+            "(lbf/in)"
+        )
+    if i["shear"] == "mohr_coulomb" and not i["cohesion"] > 0:
+        raise RigidintError(
+            'interfaces.cohesion: shear = "mohr_coulomb" needs a cohesion > 0 (psi)'
+        )
+    if i["cracked_shear"] == "friction" and not i["closure"]:
+        raise RigidintError(
+            'interfaces.cracked_shear: "friction" needs interfaces.closure = true (a cracked '
+            "interface transmits friction only in contact)"
+        )

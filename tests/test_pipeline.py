@@ -23,6 +23,9 @@ OTHER = {
     "run.engine": "reference",
     "run.stop_load_ratio": 0.5,
     "run.batch_tol": 0.01,
+    "interfaces.softening": "linear",
+    "interfaces.shear": "mohr_coulomb",
+    "interfaces.cracked_shear": "drop",
 }
 KEYS = [f"{t}.{k}" for t, keys in SCHEMA.items() for k in keys]
 

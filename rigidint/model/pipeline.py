@@ -19,6 +19,7 @@ from ..io.particles import read_particles
 from ..scene import Scene
 from ..solve.engine import Engine
 from ..solve.events import StopRules
+from ..solve.laws import LawParams
 from .gradation import Gradation
 from .network import Network, build_network
 from .packing import Packing, pack
@@ -31,6 +32,20 @@ STAGE_OF = {
     "specimen.thickness": "specimen",
     "particles": "packing",
     "interfaces": "network",
+    # the interface law is the engine's (laws.py): no geometry depends on it
+    **{
+        f"interfaces.{k}": "run"
+        for k in (
+            "softening",
+            "G_F",
+            "teeth",
+            "shear",
+            "cohesion",
+            "friction",
+            "cracked_shear",
+            "closure",
+        )
+    },
     "notch": "specimen",
     "material": "specimen",
     "supports": "specimen",
@@ -135,6 +150,7 @@ class RunParams:
     stop: StopRules
     engine: str = "auto"
     batch_tol: float = 0.0
+    law: LawParams = LawParams()
 
     @classmethod
     def from_scene(cls, scene: Scene) -> RunParams:
@@ -145,7 +161,18 @@ class RunParams:
             w_max_over_peak=r["w_max_over_peak"] or None,
             stop_load_ratio=r["stop_load_ratio"] or None,
         )
-        return cls(stop, r["engine"], r["batch_tol"])
+        i = scene["interfaces"]
+        law = LawParams(
+            i["softening"],
+            i["G_F"],
+            i["teeth"],
+            i["shear"],
+            i["cohesion"],
+            i["friction"],
+            i["cracked_shear"],
+            i["closure"],
+        )
+        return cls(stop, r["engine"], r["batch_tol"], law)
 
 
 def stage_params(scene: Scene) -> dict[str, object]:
@@ -173,7 +200,7 @@ def stop_rules(scene: Scene) -> StopRules:
 
 def make_engine(scene: Scene, spec: Specimen, engine: str | None = None) -> Engine:
     r = RunParams.from_scene(scene)
-    return Engine(spec, r.stop, engine or r.engine, batch_tol=r.batch_tol)
+    return Engine(spec, r.stop, engine or r.engine, batch_tol=r.batch_tol, law=r.law)
 
 
 STAGES = ("packing", "network", "specimen")

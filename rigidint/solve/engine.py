@@ -16,6 +16,7 @@ from ..errors import RigidintError
 from ..model.specimen import Specimen
 from .assembly import kinematic_matrix, row_stiffness
 from .events import Event, StopRules
+from .laws import LawParams, LawState
 from .linalg import RESIDUAL_TOL, ReferenceSolver, Solver, regularized_solve
 from .rigidity import Rigidity, split_clusters
 from .solvers import make_solver
@@ -53,8 +54,11 @@ class Engine:
         stop: StopRules | None = None,
         engine: str = "auto",
         batch_tol: float = 0.0,
+        law: LawParams | None = None,
     ):
         self.spec = spec
+        # the interface law (laws.py); None: the paper's, on the original code path
+        self.law = None if law is None or law.paper else LawState(spec, law)
         self.stop = stop or StopRules()
         # ties crack together; batch_tol > 0 is an approximate mode: every interface within
         # batch_tol of the maximum ratio cracks in the same event (fewer solves)
@@ -106,6 +110,8 @@ class Engine:
         self._dead = np.zeros(m, bool)  # cracked | gone, kept up to date
         self._inv_strength = 1.0 / spec.strength
         self._krows = row_stiffness(spec, self.cracked, self.gone)
+        if self.law is not None:
+            self.law.k_init = self._krows.copy()
         self._settle(np.flatnonzero(spec.kept))
         self._unit = self._solve()
         self._P0 = self._unit[3]  # lbf/in: initial secant stiffness
@@ -173,15 +179,24 @@ class Engine:
             res = np.inf
         return (u, qn, qt, P), res
 
+    def _row_masks(self) -> tuple[np.ndarray, np.ndarray]:
+        """(m,) bool each: normal row without stiffness; interface without any (or gone). With
+        the paper's law these are exactly ``cracked | gone`` and ``gone``."""
+        k = self._krows
+        no_n = k[0::2] == 0
+        return no_n, self.gone | (no_n & (k[1::2] == 0))
+
     def _settle(self, candidates: np.ndarray) -> np.ndarray:
         """Remove particles that came loose; returns their ids."""
         left = self.rigidity.loose(
-            candidates, self.active, self.cracked, self.gone, self.anchors.astype(float)
+            candidates, self.active, *self._row_masks(), self.anchors.astype(float)
         )
         all_left = [left]
         while len(left):
             self._remove(left)
-            more, new_anchors = split_clusters(self.spec, self.active, self.gone, self.anchors)
+            more, new_anchors = split_clusters(
+                self.spec, self.active, self._row_masks()[1], self.anchors
+            )
             self.anchors[new_anchors] = True
             self._anchor_log.extend((len(self.history) + 1, int(p)) for p in new_anchors)
             if len(more):
@@ -189,7 +204,7 @@ class Engine:
                 all_left.append(more)
             nb = self._neighbors(np.concatenate([left, more]))
             left = self.rigidity.loose(
-                nb, self.active, self.cracked, self.gone, self.anchors.astype(float)
+                nb, self.active, *self._row_masks(), self.anchors.astype(float)
             )
             all_left.append(left)
         return np.unique(np.concatenate(all_left)).astype(np.int64)
@@ -218,11 +233,14 @@ class Engine:
         st = self.stop
         if st.max_events is not None and len(self.history) >= st.max_events:
             return self._finish("max_events")
-        u, Qn, _, P = self._unit
+        u, Qn, Qt, P = self._unit
         if P <= SEPARATED * self._P0:
             return self._finish("separated")
-        s = Qn * self._inv_strength
-        s[self._dead] = -np.inf
+        if self.law is None:
+            s = Qn * self._inv_strength
+            s[self._dead] = -np.inf
+        else:
+            s = self.law.ratios(Qn, Qt, self._dead)
         Y = float(s.max()) if len(s) else -np.inf
         if not Y > 0:
             return self._finish("no_tension")
@@ -231,14 +249,23 @@ class Engine:
             return self._finish("w_max")
         crack = np.flatnonzero(s >= Y * (1 - self.tie_tol))
         P_peak = P * w_c
-        self.cracked[crack] = True
-        self._dead[crack] = True
-        self._krows[2 * crack] = 0.0
-        self._W_f += float(self.crack_energy[crack].sum())
+        if self.law is None:
+            self.cracked[crack] = True
+            self._dead[crack] = True
+            self._krows[2 * crack] = 0.0
+            self._W_f += float(self.crack_energy[crack].sum())
+            rows = 2 * crack
+        else:  # a tooth, a shear failure: new row stiffnesses (laws.py)
+            rows, energy = self.law.apply(crack, self._krows, Qn, Qt)
+            self.cracked |= self.law.failed
+            self._dead |= self.law.failed
+            self._W_f += energy * w_c**2
         if self._pending is not None:
-            self._pending = np.concatenate([self._pending, 2 * crack])
+            self._pending = np.concatenate([self._pending, rows])
         left = self._settle(np.unique(np.concatenate([self.spec.i[crack], self.spec.j[crack]])))
         self._unit = self._solve()
+        if self.law is not None:  # closure, friction: the contact set after the event
+            self._unit = self.law.iterate(self)
         P_after = self._unit[3] * w_c
         self._released += w_c * (P_peak - P_after) / 2
         if P_peak > self._peak[0]:
@@ -299,6 +326,8 @@ class Engine:
         for ev in self.history[:upto]:
             cracked[list(ev.cracked)] = True
             active[list(ev.left)] = False
+        if self.law is not None:  # a tooth is not a crack: the law's log says which failed
+            cracked = self.law.failed_at(upto, m)
         gone = ~(active[self.spec.i] & active[self.spec.j])
         return cracked, gone, active
 
@@ -322,7 +351,11 @@ class Engine:
             if ev_k <= (kk - 1 if before else kk):
                 anchors[p] = True
         anchors &= active
-        k_rows = row_stiffness(self.spec, cracked, gone)
+        if self.law is None:
+            k_rows = row_stiffness(self.spec, cracked, gone)
+        else:
+            k_rows = self.law.rows_at(kk - 1 if before else kk)
+            k_rows[np.repeat(gone, 2)] = 0.0
         free = self.spec.free_mask(active, anchors)
         u = ReferenceSolver(self.B, self.u0).solve(k_rows, free, None)
         q = k_rows * (self.B @ u) * w

@@ -1,0 +1,316 @@
+"""Interface laws beyond the 1987 model: sawtooth softening, Mohr-Coulomb shear, friction, closure.
+
+The paper's interface is brittle in tension (one event: ``phi = 0``) and elastic in shear. Each
+option here keeps the algorithm sequentially linear (every state is one linear solve with secant
+row stiffnesses) and the per-interface critical ratio closed-form under proportional loading, so
+the engine still advances one event per solve (plus, with closure or friction, a few solves of a
+contact iteration that the reference engine does the same way).
+
+**Sawtooth softening** (``softening = "linear" | "exponential"``, ``G_F`` lbf/in, ``teeth`` n).
+The envelope is the softening law in crack opening w_cr = v - F / k_n, F = A t f(w_cr):
+linear ``f = f_t (1 - w_cr / w_f)``, exponential ``f = f_t exp(-w_cr / w_ch)``; in the force-
+opening plane it encloses exactly ``G_F A t`` (the elastic rise to R_v and its recovery along
+k_n cancel). Tooth rule: tooth s = 0..n-1 has strength ``F_s = R_v (1 - s / n)`` (equal force
+steps) and its peak on a scaled envelope at crack opening ``lambda w_s`` (w_s: the envelope's
+opening at F_s); its secant stiffness is ``k_s = F_s / v_s``, v_s = F_s / k_n + lambda w_s. After
+tooth n-1 the normal stiffness is 0. The per-interface scale lambda (solved once by bisection)
+makes the area under the sawtooth, ``sum_s k_s (v_s^2 - v_{s-1}^2) / 2``, equal ``G_F A t``
+exactly: the dissipated energy of a fully cracked interface does not depend on its size or
+stiffness. An interface whose elastic energy at peak ``R_v^2 / (2 k_n)`` already exceeds
+``G_F A t`` cannot dissipate that little by any sawtooth: it snaps in one tooth (``brittle``
+counts them).
+
+**Shear failure** (``shear = "mohr_coulomb"``, ``cohesion`` c psi, ``friction`` mu): an interface
+that has not failed fails when ``|Q_t| >= c A t phi_s + mu max(-Q_n, 0)`` (phi_s = F_s / R_v, the
+cohesion softens with the normal). Under proportional loading Q = w Qbar, so the critical ratio is
+``(|Qbar_t| - mu max(-Qbar_n, 0)) / (c A t phi_s)``, in closed form. A failed interface is cracked
+(its tensile strength is gone too).
+
+**Cracked shear** (``cracked_shear``): "keep" (the paper: k_t stays), "drop" (k_t follows the
+normal's secant damage, k_t k_s / k_n, and is 0 once failed), "friction" (as drop, but a failed
+interface in contact transmits ``|Q_t| <= mu (-Q_n)`` through a secant shear stiffness that the
+contact iteration lowers until the bound holds; it needs closure).
+
+**Closure** (``closure = true``): a damaged or failed interface whose normal opening is negative is
+in contact and carries compression with the full k_n. The contact set is iterated each event (a
+solve per change) until it is consistent; the iteration is capped and a cycling set is an error.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import RigidintError
+from ..model.specimen import Specimen
+
+SOFTENING = ("brittle", "linear", "exponential")
+SHEAR = ("elastic", "mohr_coulomb")
+CRACKED_SHEAR = ("keep", "drop", "friction")
+#: contact iterations per event before giving up
+MAX_CONTACT_ITERATIONS = 60
+#: a failed interface in contact slips when |Q_t| exceeds mu (-Q_n) by this relative margin
+FRICTION_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class LawParams:
+    """The interface law of a run (scene table [interfaces]); the defaults are the paper's."""
+
+    softening: str = "brittle"
+    G_F: float = 0.005  # lbf/in: fracture energy per unit interface area (A t)
+    teeth: int = 10
+    shear: str = "elastic"
+    cohesion: float = 710.0  # psi
+    friction: float = 0.5  # tan(phi)
+    cracked_shear: str = "keep"
+    closure: bool = False
+
+    @property
+    def paper(self) -> bool:
+        """True when this is the 1987 law (the engine then runs its original code path)."""
+        return (
+            self.softening == "brittle"
+            and self.shear == "elastic"
+            and self.cracked_shear == "keep"
+            and not self.closure
+        )
+
+
+def tooth_table(softening: str, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(F_hat, omega), each (n,): tooth strengths over R_v and the envelope's crack openings at
+    them in units of its length scale (linear: w_f; exponential: w_ch)."""
+    F = 1.0 - np.arange(n) / n
+    omega = (1.0 - F) if softening == "linear" else -np.log(F)
+    return F, omega
+
+
+def sawtooth_area(p: np.ndarray, F: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """(m,) area under the sawtooth over R_v^2 / k_n, for scaled envelope lengths p (m,) (in
+    units of R_v / k_n): openings v_s = F_s + p omega_s, stiffnesses F_s / v_s."""
+    v = F[None, :] + p[:, None] * omega[None, :]
+    prev = np.concatenate([np.zeros((len(p), 1)), v[:, :-1]], axis=1)
+    return np.sum(F[None, :] * (v**2 - prev**2) / (2 * v), axis=1)
+
+
+def envelope_area(softening: str) -> float:
+    """Area under the envelope's softening branch per unit length scale: int f dw / (f_t L)."""
+    return 0.5 if softening == "linear" else 1.0
+
+
+def solve_scale(g: np.ndarray, F: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """(m,) p with sawtooth_area(p) = g (g >= 1/2), by bisection to rounding."""
+    lo = np.zeros_like(g)
+    hi = np.maximum(4 * g, 2.0)
+    while np.any(bad := sawtooth_area(hi, F, omega) < g):
+        hi[bad] *= 2
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        below = sawtooth_area(mid, F, omega) < g
+        lo = np.where(below, mid, lo)
+        hi = np.where(below, hi, mid)
+    return 0.5 * (lo + hi)
+
+
+class LawState:
+    """Per-interface law state of one run, as arrays; the engine calls ``ratios`` (the critical
+    ratio of every interface for the w = 1 solution), ``apply`` (an event's new row stiffnesses)
+    and ``iterate`` (the contact set after it)."""
+
+    def __init__(self, spec: Specimen, params: LawParams):
+        self.params = params
+        m = spec.m
+        self.kn0 = spec.kn  # (m,) lbf/in
+        self.kt0 = spec.kt  # (m,) lbf/in
+        self.R = spec.strength  # (m,) lbf
+        area = spec.strength / spec.material.ft  # (m,) in^2: A t
+        soft = params.softening != "brittle"
+        n = params.teeth if soft else 1
+        #: (m,) int: teeth passed (0 = intact; n_teeth = failed)
+        self.stage = np.zeros(m, np.int64)
+        self.n_teeth = np.full(m, n, np.int64)
+        self.F_hat, self.omega = (
+            tooth_table(params.softening, n) if soft else (np.ones(1), np.zeros(1))
+        )
+        self.scale = np.zeros(m)  # (m,): envelope length p per interface, units R_v / k_n
+        self.brittle = 0  # interfaces that snap in one tooth (G_F A t below R_v^2 / (2 k_n))
+        if soft:
+            g = params.G_F * area * self.kn0 / self.R**2
+            snap = g < 0.5
+            self.brittle = int(snap.sum())
+            self.n_teeth[snap] = 1
+            if np.any(~snap):
+                self.scale[~snap] = solve_scale(g[~snap], self.F_hat, self.omega)
+        self.inv_F = 1.0 / self.R  # (m,) 1/lbf: inverse strength of the current tooth
+        # softening that degrades the shear too is driven by the energy of both springs
+        self.rho = self.kn0 / self.kt0 if soft and params.cracked_shear != "keep" else None
+        self.cohesion = params.cohesion * area  # (m,) lbf: c A t
+        self.c_now = self.cohesion.copy()  # (m,) lbf: c A t phi_s at the current tooth
+        self.failed = np.zeros(m, bool)  # (m,) the interface has no tensile strength left
+        self.contact = np.zeros(m, bool)  # (m,) damaged/failed and closed (closure on)
+        self.kt_slip = self.kt0.copy()  # (m,) lbf/in: secant shear stiffness in friction
+        #: per event: (rows, new values) of every row stiffness change, for state_at
+        self.log: list[tuple[np.ndarray, np.ndarray]] = []
+        self.failed_log: list[np.ndarray] = []
+        self.k_init = np.zeros(0)  # (2m,) row stiffness before the first event (engine sets it)
+        self.iterations = 0  # contact iterations in all
+
+    # -- per-tooth quantities -----------------------------------------------------------------
+    def _secant(self, es: np.ndarray) -> np.ndarray:
+        """(len(es),) secant normal stiffness at each interface's current stage (0 if failed)."""
+        st = self.stage[es]
+        out = np.zeros(len(es))
+        live = st < self.n_teeth[es]
+        stl = st[live]
+        F, om = self.F_hat[stl], self.omega[stl]
+        out[live] = self.kn0[es[live]] * F / (F + self.scale[es[live]] * om)
+        return out
+
+    def _strength_fraction(self, es: np.ndarray) -> np.ndarray:
+        st = self.stage[es]
+        return np.where(st < self.n_teeth[es], self.F_hat[np.minimum(st, len(self.F_hat) - 1)], 0)
+
+    def rows_of(self, es: np.ndarray, k: np.ndarray) -> None:
+        """Write the row stiffnesses of interfaces ``es`` (from their state) into k (2m,)."""
+        p = self.params
+        ks = self._secant(es)
+        kn = np.where(self.contact[es], self.kn0[es], ks)
+        if p.cracked_shear == "keep":
+            kt = self.kt0[es]
+        else:
+            kt = self.kt0[es] * ks / self.kn0[es]
+            if p.cracked_shear == "friction":
+                fc = self.failed[es] & self.contact[es]
+                kt = np.where(fc, self.kt_slip[es], kt)
+        k[2 * es] = kn
+        k[2 * es + 1] = kt
+
+    def _tension(self, Qn: np.ndarray, Qt: np.ndarray, es: np.ndarray | None = None) -> np.ndarray:
+        """Tension ratio against the current tooth: Q_n / F_s, or with the shear degraded along
+        (``rho`` = k_n / k_t), the energy-equivalent force sqrt(max(Q_n, 0)^2 + rho Q_t^2) / F_s."""
+        inv = self.inv_F if es is None else self.inv_F[es]
+        if self.rho is None:
+            return Qn * inv
+        rho = self.rho if es is None else self.rho[es]
+        return np.sqrt(np.maximum(Qn, 0.0) ** 2 + rho * Qt**2) * inv
+
+    # -- the engine's interface ----------------------------------------------------------------
+    def ratios(self, Qn: np.ndarray, Qt: np.ndarray, dead: np.ndarray) -> np.ndarray:
+        """(m,) critical ratio per interface for the w = 1 solution (event at w = 1 / max):
+        tension against the current tooth, and Mohr-Coulomb shear; -inf where nothing can
+        happen (failed or gone)."""
+        s = self._tension(Qn, Qt)
+        if self.params.shear == "mohr_coulomb":
+            c = self.c_now
+            with np.errstate(divide="ignore", invalid="ignore"):
+                st = (np.abs(Qt) - self.params.friction * np.maximum(-Qn, 0.0)) / c
+            s = np.maximum(s, np.where(c > 0, st, -np.inf))
+        s[dead | self.failed] = -np.inf
+        return s
+
+    def apply(
+        self, crack: np.ndarray, k: np.ndarray, Qn: np.ndarray, Qt: np.ndarray
+    ) -> tuple[np.ndarray, float]:
+        """One event at the interfaces ``crack``: each passes a tooth (or fails in shear). Writes
+        the new row stiffnesses into k; returns (changed rows, dissipated energy per unit w^2:
+        sum of (k_old - k_new) vbar^2 / 2 over the changed rows, vbar from the w = 1 state)."""
+        p = self.params
+        shear_fail = np.zeros(len(crack), bool)
+        if p.shear == "mohr_coulomb":
+            c = self.c_now[crack]
+            tens = self._tension(Qn[crack], Qt[crack], crack)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                sh = (np.abs(Qt[crack]) - p.friction * np.maximum(-Qn[crack], 0.0)) / c
+            shear_fail = (c > 0) & (sh > tens)
+        self.stage[crack] += 1
+        self.stage[crack[shear_fail]] = self.n_teeth[crack[shear_fail]]
+        done = crack[self.stage[crack] >= self.n_teeth[crack]]
+        self.failed[done] = True
+        if p.closure:
+            # a shear failure in compression stays closed
+            self.contact[done] = Qn[done] < 0
+        live = crack[~self.failed[crack]]
+        self.inv_F[live] = 1.0 / (self.R[live] * self.F_hat[self.stage[live]])
+        self.c_now[crack] = self.cohesion[crack] * self._strength_fraction(crack)
+        rows = np.concatenate([2 * crack, 2 * crack + 1])
+        k_old = k[rows].copy()
+        self.rows_of(crack, k)
+        q = np.concatenate([Qn[crack], Qt[crack]])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            v = np.where(k_old > 0, q / k_old, 0.0)
+        energy = float(np.sum((k_old - k[rows]) * v**2) / 2)
+        changed = rows[k[rows] != k_old]
+        self.log.append((changed.copy(), k[changed].copy()))
+        self.failed_log.append(done.copy())
+        return changed, energy
+
+    def iterate(self, engine) -> tuple:
+        """Make the contact set (closure) and the friction bound consistent with the state; the
+        engine's ``_unit`` is re-solved after each change. Returns the final ``_unit``."""
+        p = self.params
+        unit = engine._unit
+        if not (p.closure or p.cracked_shear == "friction"):
+            return unit
+        B, k = engine.B, engine._krows
+        seen: set[bytes] = set()
+        cand = np.flatnonzero((self.stage > 0) & ~engine.gone)
+        for _ in range(MAX_CONTACT_ITERATIONS):
+            u, Qn, Qt, _ = unit
+            changed: list[np.ndarray] = []
+            if p.closure and len(cand):
+                vn = (B @ u)[2 * cand]
+                want = vn < 0
+                flip = cand[want != self.contact[cand]]
+                if len(flip):
+                    key = self.contact.tobytes()
+                    if key in seen:
+                        raise RigidintError(
+                            f"interfaces.closure: event {len(engine.history) + 1}: the contact "
+                            f"set cycles ({len(flip)} interfaces open and close in turn)"
+                        )
+                    seen.add(key)
+                    self.contact[flip] = want[want != self.contact[cand]]
+                    changed.append(flip)
+            if p.cracked_shear == "friction" and len(cand):
+                fc = cand[self.failed[cand] & self.contact[cand]]
+                bound = p.friction * np.maximum(-Qn[fc], 0.0)
+                over = np.abs(Qt[fc]) > bound * (1 + FRICTION_TOL)
+                es = fc[over]
+                if len(es):
+                    self.kt_slip[es] *= bound[over] / np.abs(Qt[es])
+                    changed.append(es)
+            if not changed:
+                return unit
+            es = np.unique(np.concatenate(changed))
+            rows = np.concatenate([2 * es, 2 * es + 1])
+            k_old = k[rows].copy()
+            self.rows_of(es, k)
+            diff = rows[k[rows] != k_old]
+            if len(diff):
+                self.log[-1] = (
+                    np.concatenate([self.log[-1][0], diff]),
+                    np.concatenate([self.log[-1][1], k[diff]]),
+                )
+                if engine._pending is not None:
+                    engine._pending = np.concatenate([engine._pending, diff])
+            self.iterations += 1
+            unit = engine._solve()
+        raise RigidintError(
+            f"interfaces.closure: event {len(engine.history) + 1}: the contact iteration did not "
+            f"settle in {MAX_CONTACT_ITERATIONS} solves"
+        )
+
+    # -- the state at a past event ---------------------------------------------------------------
+    def rows_at(self, events: int) -> np.ndarray:
+        """(2m,) row stiffness after ``events`` events (gone interfaces not zeroed)."""
+        k = self.k_init.copy()
+        for rows, vals in self.log[:events]:
+            k[rows] = vals
+        return k
+
+    def failed_at(self, events: int, m: int) -> np.ndarray:
+        out = np.zeros(m, bool)
+        for es in self.failed_log[:events]:
+            out[es] = True
+        return out

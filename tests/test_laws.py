@@ -1,0 +1,201 @@
+"""Interface laws beyond the 1987 model (solve/laws.py): the sawtooth's tooth rule and its exact
+energy, Mohr-Coulomb shear failure in closed form, cracked shear, closure, and every fast engine
+equal to the reference event by event with every option."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from helpers import unpruned_specimen
+
+import rigidint
+from rigidint.errors import RigidintError
+from rigidint.model.packing import Packing
+from rigidint.solve.engine import Engine
+from rigidint.solve.events import StopRules
+from rigidint.solve.laws import LawParams, sawtooth_area, solve_scale, tooth_table
+from rigidint.solve.solvers import available_engines
+
+G_F = 0.005  # lbf/in
+
+
+@pytest.mark.parametrize("softening", ["linear", "exponential"])
+@pytest.mark.parametrize("teeth", [2, 3, 10, 40])
+def test_tooth_rule_encloses_exactly_the_fracture_energy(softening, teeth):
+    F, omega = tooth_table(softening, teeth)
+    g = np.array([0.5, 0.7, 3.0, 40.0, 1e3])  # G_F A t over R_v^2 / k_n
+    p = solve_scale(g, F, omega)
+    assert np.allclose(sawtooth_area(p, F, omega), g, rtol=1e-12)
+    v = F[None, :] + p[:, None] * omega[None, :]  # tooth openings over R_v / k_n
+    k = F[None, :] / v  # secant stiffness over k_n
+    assert np.all(np.diff(k, axis=1) < 0) and np.all(np.diff(F) < 0)  # both step down
+    # openings grow (no snap-back at the interface) unless G_F is near the brittle limit
+    assert np.all(np.diff(v[g >= 3], axis=1) >= 0)
+
+
+@pytest.mark.parametrize("softening,area", [("linear", 0.5), ("exponential", 1.0)])
+def test_envelope_in_the_force_opening_plane_encloses_G_F(softening, area):
+    """The continuous envelope, v = F / k_n + w_cr(F), encloses G_F A t whatever k_n is."""
+    R, kn, L = 2.0, 1e4, 0.01  # lbf, lbf/in, in (the envelope's length scale)
+    F = R * (np.linspace(1, 0, 200001) if softening == "linear" else np.geomspace(1, 1e-16, 400001))
+    w = L * ((1 - F / R) if softening == "linear" else -np.log(np.maximum(F, 1e-300) / R))
+    v = F / kn + w
+    v_all = np.concatenate([[0.0], v])
+    F_all = np.concatenate([[0.0], F])
+    enclosed = float(np.sum((F_all[1:] + F_all[:-1]) * np.diff(v_all)) / 2)
+    assert enclosed == pytest.approx(area * R * L, rel=1e-6)  # = int F dw_cr = G_F A t
+
+
+def _chain(n=4):
+    radii = [0.5, 0.45, 0.5, 0.48][:n]
+    gaps = [0.05, 0.03, 0.06][: n - 1]
+    y = [radii[0] * 1.1]
+    for k in range(1, len(radii)):
+        y.append(y[-1] + radii[k - 1] + gaps[k - 1] + radii[k])
+    x = np.column_stack([np.full(len(radii), 1.0), y])
+    H = y[-1] + radii[-1] * 1.1
+    p = Packing(x=x, r=np.array(radii), width=2.0, height=float(H), class_edges=np.zeros(2))
+    return unpruned_specimen(p, 1.2)
+
+
+@pytest.mark.parametrize("softening", ["linear", "exponential"])
+def test_chain_in_series_follows_the_teeth_and_dissipates_G_F_A_t(softening):
+    spec = _chain()
+    law = LawParams(softening=softening, G_F=G_F, teeth=6)
+    eng = Engine(spec, StopRules(max_events=50), "reference", law=law)
+    hist = list(eng.run())
+    weak = int(np.argmin(spec.strength))
+    # in series the force is P: the weakest interface passes all its teeth, R_v (1 - s / n)
+    assert [ev.cracked for ev in hist] == [(weak,)] * 6
+    F, _ = tooth_table(softening, 6)
+    assert np.allclose([ev.P_peak for ev in hist], spec.strength[weak] * F, rtol=1e-9)
+    area = spec.strength[weak] / spec.material.ft
+    assert hist[-1].W_f == pytest.approx(G_F * area, rel=1e-9)
+    assert eng.cracked[weak] and eng.cracked.sum() == 1
+
+
+def test_interface_too_brittle_for_G_F_snaps_in_one_tooth():
+    spec = _chain()
+    tiny = 0.25 * float((spec.strength**2 / (2 * spec.kn)).min()) / float(spec.strength.max())
+    eng = Engine(spec, StopRules(max_events=5), "reference", law=LawParams("linear", tiny * 355))
+    assert eng.law is not None and eng.law.brittle == spec.m
+    hist = list(eng.run())
+    assert len(hist) == 1 and eng.cracked.sum() == 1
+
+
+def _paper(**over):
+    base = {"run.w_max_over_peak": 0.0, "run.max_events": 120}
+    base.update(over)
+    return rigidint.load_scene("paper1987", base)
+
+
+MC = {"interfaces.shear": "mohr_coulomb", "interfaces.cohesion": 200.0, "interfaces.friction": 0.6}
+
+
+def test_mohr_coulomb_event_is_closed_form():
+    """Just before each event the interfaces that fail stand exactly on their criterion:
+    |Q_t| = c A t + mu max(-Q_n, 0) (shear) or Q_n = R_v (tension); all others are inside."""
+    sim = rigidint.Simulation(_paper(**MC, **{"run.max_events": 40}), engine="reference")
+    hist = sim.run()
+    spec = sim.specimen
+    cAt = 200.0 * spec.strength / spec.material.ft
+    shear_events = 0
+    for k in range(1, len(hist) + 1):
+        st = sim.state(k, before=True)
+        live = ~(st.cracked | st.gone)
+        tens = st.Qn / spec.strength
+        shear = (np.abs(st.Qt) - 0.6 * np.maximum(-st.Qn, 0)) / cAt
+        crit = np.maximum(tens, shear)
+        assert crit[live].max() == pytest.approx(1.0, rel=1e-9)
+        es = list(hist[k - 1].cracked)
+        assert np.allclose(crit[es], 1.0, rtol=1e-9)
+        shear_events += int(np.sum(shear[es] > tens[es]))
+    assert shear_events > 0  # the option is exercised: some interfaces fail in shear
+
+
+def test_defaults_are_the_paper_and_options_change_the_run():
+    def peak_and_events(**over):
+        sim = rigidint.Simulation(_paper(**over), engine="lowrank")
+        sim.run()
+        return sim.peak[0], [ev.cracked for ev in sim.events]
+
+    paper = peak_and_events()
+    explicit = peak_and_events(
+        **{"interfaces.softening": "brittle", "interfaces.shear": "elastic"},
+        **{"interfaces.cracked_shear": "keep", "interfaces.closure": False},
+    )
+    assert explicit == paper
+    for over in (
+        {"interfaces.softening": "linear", "interfaces.G_F": G_F},
+        MC,
+        {"interfaces.cracked_shear": "drop"},
+    ):
+        assert peak_and_events(**over) != paper, over
+
+
+ENGINES = available_engines()
+OPTIONS = {
+    "linear": {"interfaces.softening": "linear", "interfaces.G_F": G_F},
+    "exponential_drop": {
+        "interfaces.softening": "exponential",
+        "interfaces.G_F": G_F,
+        "interfaces.teeth": 5,
+        "interfaces.cracked_shear": "drop",
+    },
+    "mohr_coulomb_drop": {**MC, "interfaces.cracked_shear": "drop"},
+    "friction_closure": {
+        **MC,
+        "interfaces.softening": "linear",
+        "interfaces.G_F": G_F,
+        "interfaces.cracked_shear": "friction",
+        "interfaces.closure": True,
+    },
+}
+
+
+@pytest.mark.parametrize("option", sorted(OPTIONS))
+def test_every_engine_equals_the_reference_event_by_event(option):
+    scene = _paper(**OPTIONS[option])
+    runs = {}
+    for eng in ENGINES:
+        sim = rigidint.Simulation(scene, engine=eng)
+        runs[eng] = sim.run()
+    ref = runs["reference"]
+    assert len(ref) > 20
+    for eng in ENGINES[1:]:
+        got = runs[eng]
+        assert len(got) == len(ref), eng
+        for a, b in zip(ref, got, strict=True):
+            assert a.cracked == b.cracked and a.left == b.left, (eng, a.index)
+            assert b.P_peak == pytest.approx(a.P_peak, rel=1e-9)
+            assert b.P_after == pytest.approx(a.P_after, rel=1e-9, abs=1e-9 * a.P_peak)
+            assert b.W_f == pytest.approx(a.W_f, rel=1e-9)
+
+
+def test_state_at_replays_the_law():
+    sim = rigidint.Simulation(_paper(**OPTIONS["exponential_drop"], **{"run.max_events": 60}))
+    hist = sim.run()
+    n = len(hist)
+    now = sim.engine.state_at(n)
+    again = sim.engine.state_at(n, resolve=True)
+    assert again.P == pytest.approx(now.P, rel=1e-9)
+    assert np.array_equal(again.cracked, now.cracked)
+    for k in (5, 30, n):
+        assert sim.state(k).P == pytest.approx(hist[k - 1].P_after, rel=1e-9)
+        assert sim.state(k, before=True).P == pytest.approx(hist[k - 1].P_peak, rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    "over,needle",
+    [
+        ({"interfaces.softening": "bilinear"}, "interfaces.softening"),
+        ({"interfaces.softening": "linear", "interfaces.G_F": 0.0}, "interfaces.G_F"),
+        ({"interfaces.shear": "mohr_coulomb", "interfaces.cohesion": 0}, "interfaces.cohesion"),
+        ({"interfaces.cracked_shear": "friction"}, "interfaces.cracked_shear"),
+        ({"interfaces.teeth": 0}, "interfaces.teeth"),
+        ({"interfaces.friction": -0.1}, "interfaces.friction"),
+    ],
+)
+def test_bad_law_input_names_the_parameter(over, needle):
+    with pytest.raises(RigidintError, match=needle):
+        rigidint.load_scene("paper1987", over)
