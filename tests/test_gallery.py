@@ -89,7 +89,8 @@ def test_scene_runs_small(name):
         # after the event, so the new elastic energy is at most the old minus theirs
         d_rel = ev.energy_released - (prev.energy_released if prev else 0.0)
         d_Wf = ev.W_f - (prev.W_f if prev else 0.0)
-        assert d_rel >= d_Wf * (1 - 1e-6)
+        # (a contact that closes, interfaces.closure, stiffens instead: no such bound)
+        assert d_rel >= d_Wf * (1 - 1e-6) or sc["interfaces"]["closure"]
         prev = ev
     assert events[-1].W_f > 0 and events[-1].energy_released > 0
     assert eng.peak[0] == max(ev.P_peak for ev in events)

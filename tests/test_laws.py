@@ -199,3 +199,28 @@ def test_state_at_replays_the_law():
 def test_bad_law_input_names_the_parameter(over, needle):
     with pytest.raises(RigidintError, match=needle):
         rigidint.load_scene("paper1987", over)
+
+
+def test_closure_changes_the_answer_and_every_engine_agrees():
+    """Compression: cracked interfaces that close carry load again. With closure the run differs
+    from the run without it, and every engine follows the reference's contact iteration."""
+    over = {"run.max_events": 80, "interfaces.cracked_shear": "drop"}
+    runs, contacts = {}, {}
+    for eng in ENGINES:
+        sim = rigidint.Simulation(rigidint.load_scene("compression", over), engine=eng)
+        runs[eng] = sim.run()
+        contacts[eng] = sim.engine.law.iterations
+    ref = runs["reference"]
+    assert contacts["reference"] > 0  # contacts closed (or opened) during the run
+    for eng in ENGINES[1:]:
+        assert [e.cracked for e in runs[eng]] == [e.cracked for e in ref], eng
+        assert contacts[eng] == contacts["reference"]
+        for a, b in zip(ref, runs[eng], strict=True):
+            assert b.P_after == pytest.approx(a.P_after, rel=1e-9, abs=1e-9 * a.P_peak)
+    open_ = rigidint.Simulation(
+        rigidint.load_scene("compression", {**over, "interfaces.closure": False}),
+        engine="reference",
+    ).run()
+    assert [e.cracked for e in open_] != [e.cracked for e in ref]
+    n = min(len(open_), len(ref))
+    assert max(abs(a.P_after - b.P_after) / a.P_peak for a, b in zip(ref[:n], open_[:n])) > 1e-3

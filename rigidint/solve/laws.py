@@ -49,7 +49,9 @@ SOFTENING = ("brittle", "linear", "exponential")
 SHEAR = ("elastic", "mohr_coulomb")
 CRACKED_SHEAR = ("keep", "drop", "friction")
 #: contact iterations per event before giving up
-MAX_CONTACT_ITERATIONS = 60
+MAX_CONTACT_ITERATIONS = 100
+#: friction updates of one interface within an event before it slips freely (k_t = 0)
+SLIP_ROUNDS = 6
 #: a failed interface in contact slips when |Q_t| exceeds mu (-Q_n) by this relative margin
 FRICTION_TOL = 1e-6
 
@@ -155,6 +157,7 @@ class LawState:
         self.failed_log: list[np.ndarray] = []
         self.k_init = np.zeros(0)  # (2m,) row stiffness before the first event (engine sets it)
         self.iterations = 0  # contact iterations in all
+        self.cycles = 0  # events whose contact set cycled once (resolved by opening, see iterate)
 
     # -- per-tooth quantities -----------------------------------------------------------------
     def _secant(self, es: np.ndarray) -> np.ndarray:
@@ -214,7 +217,8 @@ class LawState:
     ) -> tuple[np.ndarray, float]:
         """One event at the interfaces ``crack``: each passes a tooth (or fails in shear). Writes
         the new row stiffnesses into k; returns (changed rows, dissipated energy per unit w^2:
-        sum of (k_old - k_new) vbar^2 / 2 over the changed rows, vbar from the w = 1 state)."""
+        sum of (k_old - k_new) vbar^2 / 2 over the rows that lose stiffness, vbar from the w = 1
+        state)."""
         p = self.params
         shear_fail = np.zeros(len(crack), bool)
         if p.shear == "mohr_coulomb":
@@ -227,6 +231,7 @@ class LawState:
         self.stage[crack[shear_fail]] = self.n_teeth[crack[shear_fail]]
         done = crack[self.stage[crack] >= self.n_teeth[crack]]
         self.failed[done] = True
+        self.kt_slip[done] = k[2 * done + 1]  # friction starts from the shear stiffness it had
         if p.closure:
             # a shear failure in compression stays closed
             self.contact[done] = Qn[done] < 0
@@ -239,7 +244,8 @@ class LawState:
         q = np.concatenate([Qn[crack], Qt[crack]])
         with np.errstate(divide="ignore", invalid="ignore"):
             v = np.where(k_old > 0, q / k_old, 0.0)
-        energy = float(np.sum((k_old - k[rows]) * v**2) / 2)
+        # released by the stiffness drops (a contact that stiffens a row dissipates nothing)
+        energy = float(np.sum(np.maximum(k_old - k[rows], 0.0) * v**2) / 2)
         changed = rows[k[rows] != k_old]
         self.log.append((changed.copy(), k[changed].copy()))
         self.failed_log.append(done.copy())
@@ -255,20 +261,25 @@ class LawState:
         B, k = engine.B, engine._krows
         seen: set[bytes] = set()
         cand = np.flatnonzero((self.stage > 0) & ~engine.gone)
+        rounds = np.zeros(len(self.stage), np.int64)
+        frozen = np.zeros(len(self.stage), bool)
         for _ in range(MAX_CONTACT_ITERATIONS):
             u, Qn, Qt, _ = unit
             changed: list[np.ndarray] = []
             if p.closure and len(cand):
                 vn = (B @ u)[2 * cand]
-                want = vn < 0
+                want = (vn < 0) & ~frozen[cand]
                 flip = cand[want != self.contact[cand]]
                 if len(flip):
                     key = self.contact.tobytes()
                     if key in seen:
-                        raise RigidintError(
-                            f"interfaces.closure: event {len(engine.history) + 1}: the contact "
-                            f"set cycles ({len(flip)} interfaces open and close in turn)"
-                        )
+                        # the set came back: the interfaces that flip stay open for the rest of
+                        # this event (no tension on a crack; a slight overlap instead)
+                        frozen[flip] = True
+                        self.cycles += 1
+                        want = want & ~frozen[cand]
+                        flip = cand[want != self.contact[cand]]
+                        seen.clear()
                     seen.add(key)
                     self.contact[flip] = want[want != self.contact[cand]]
                     changed.append(flip)
@@ -278,7 +289,12 @@ class LawState:
                 over = np.abs(Qt[fc]) > bound * (1 + FRICTION_TOL)
                 es = fc[over]
                 if len(es):
-                    self.kt_slip[es] *= bound[over] / np.abs(Qt[es])
+                    # secant update; an interface over its bound again (its force direction set
+                    # by statics) is lowered faster, and slips freely after SLIP_ROUNDS rounds
+                    rounds[es] += 1
+                    power = 2.0 ** (rounds[es] - 1)
+                    factor = (bound[over] / np.abs(Qt[es])) ** power
+                    self.kt_slip[es] *= np.where(rounds[es] >= SLIP_ROUNDS, 0.0, factor)
                     changed.append(es)
             if not changed:
                 return unit
@@ -298,7 +314,8 @@ class LawState:
             unit = engine._solve()
         raise RigidintError(
             f"interfaces.closure: event {len(engine.history) + 1}: the contact iteration did not "
-            f"settle in {MAX_CONTACT_ITERATIONS} solves"
+            f"settle in {MAX_CONTACT_ITERATIONS} solves ({int(frozen.sum())} interfaces whose "
+            "contact cycled were held open)"
         )
 
     # -- the state at a past event ---------------------------------------------------------------
