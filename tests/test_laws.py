@@ -223,4 +223,5 @@ def test_closure_changes_the_answer_and_every_engine_agrees():
     ).run()
     assert [e.cracked for e in open_] != [e.cracked for e in ref]
     n = min(len(open_), len(ref))
-    assert max(abs(a.P_after - b.P_after) / a.P_peak for a, b in zip(ref[:n], open_[:n])) > 1e-3
+    gaps = [abs(a.P_after - b.P_after) / a.P_peak for a, b in zip(ref[:n], open_[:n], strict=True)]
+    assert max(gaps) > 1e-3
