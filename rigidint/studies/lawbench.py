@@ -1,0 +1,79 @@
+"""The bench's 3k row with each interface law (docs/bench.md, "Interface laws"): per-event time
+of the exact fast engine against the brittle paper law on the same specimen in the same process,
+and the largest relative difference of P_peak from the reference engine over its first events.
+
+    python -c "from rigidint.studies.lawbench import table; print(table())"
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from typing import Any
+
+from ..model.pipeline import build
+from ..solve.engine import Engine
+from ..solve.events import StopRules
+from ..solve.laws import LawParams
+from ..solve.solvers import available_engines
+from .bench import generated_scene
+
+LAWS: dict[str, LawParams] = {
+    "brittle (paper)": LawParams(),
+    "linear sawtooth, drop": LawParams("linear", cracked_shear="drop"),
+    "exponential sawtooth": LawParams("exponential"),
+    "Mohr-Coulomb, drop": LawParams(shear="mohr_coulomb", cracked_shear="drop"),
+    "sawtooth + MC + friction + closure": LawParams(
+        "linear", shear="mohr_coulomb", cracked_shear="friction", closure=True
+    ),
+}
+
+
+def measure(
+    n: int = 3000, events: int = 1000, ref_events: int = 60, repeat: int = 3
+) -> list[dict[str, Any]]:
+    spec = build(generated_scene(n))
+    engine = "cholmod" if "cholmod" in available_engines() else "lowrank"
+    rows = []
+    for name, law in LAWS.items():
+        times = []
+        for _ in range(repeat):
+            eng = Engine(spec, StopRules(max_events=events), engine, law=law)
+            t = time.perf_counter()
+            hist = list(eng.run())
+            times.append((time.perf_counter() - t) / max(len(hist), 1))
+        ref = list(Engine(spec, StopRules(max_events=ref_events), "reference", law=law).run())
+        err = max(abs(a.P_peak - b.P_peak) / a.P_peak for a, b in zip(ref, hist, strict=False))
+        same = all(a.cracked == b.cracked for a, b in zip(ref, hist, strict=False))
+        rows.append(
+            dict(
+                law=name,
+                engine=engine,
+                dof=3 * spec.packing.n,
+                events=len(hist),
+                per_event_ms=1e3 * statistics.median(times),
+                err=err,
+                same=same,
+                ref_events=len(ref),
+            )
+        )
+    base = rows[0]["per_event_ms"]
+    for r in rows:
+        r["x_brittle"] = r["per_event_ms"] / base
+    return rows
+
+
+def table(**kw: Any) -> str:
+    rows = measure(**kw)
+    out = [
+        "| law | engine | DOF | events | per event (ms, median of 3) | x brittle | "
+        "max rel err P_peak vs reference | same events |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        out.append(
+            f"| {r['law']} | {r['engine']} | {r['dof']} | {r['events']} | "
+            f"{r['per_event_ms']:.2f} | {r['x_brittle']:.2f} | {r['err']:.1e} | "
+            f"{'yes' if r['same'] else 'no'} (first {r['ref_events']}) |"
+        )
+    return "\n".join(out)
