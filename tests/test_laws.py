@@ -225,3 +225,12 @@ def test_closure_changes_the_answer_and_every_engine_agrees():
     n = min(len(open_), len(ref))
     gaps = [abs(a.P_after - b.P_after) / a.P_peak for a, b in zip(ref[:n], open_[:n], strict=True)]
     assert max(gaps) > 1e-3
+
+
+def test_bonded_interfaces_never_fail_with_any_law():
+    over = {**OPTIONS["friction_closure"], "run.max_events": 80}
+    sim = rigidint.Simulation(rigidint.load_scene("paper1987_grips", over))
+    sim.run()
+    bonded = sim.specimen.bonded
+    assert bonded.any() and len(sim.events) == 80
+    assert not (sim.engine.law.stage[bonded] > 0).any()

@@ -96,11 +96,6 @@ def sawtooth_area(p: np.ndarray, F: np.ndarray, omega: np.ndarray) -> np.ndarray
     return np.sum(F[None, :] * (v**2 - prev**2) / (2 * v), axis=1)
 
 
-def envelope_area(softening: str) -> float:
-    """Area under the envelope's softening branch per unit length scale: int f dw / (f_t L)."""
-    return 0.5 if softening == "linear" else 1.0
-
-
 def solve_scale(g: np.ndarray, F: np.ndarray, omega: np.ndarray) -> np.ndarray:
     """(m,) p with sawtooth_area(p) = g (g >= 1/2), by bisection to rounding."""
     lo = np.zeros_like(g)
@@ -126,7 +121,7 @@ class LawState:
         self.kn0 = spec.kn  # (m,) lbf/in
         self.kt0 = spec.kt  # (m,) lbf/in
         self.R = spec.strength  # (m,) lbf
-        area = spec.strength / spec.material.ft  # (m,) in^2: A t
+        area = spec.network.A[spec.network_id] * spec.thickness  # (m,) in^2: A t
         soft = params.softening != "brittle"
         n = params.teeth if soft else 1
         #: (m,) int: teeth passed (0 = intact; n_teeth = failed)
@@ -138,8 +133,8 @@ class LawState:
         self.scale = np.zeros(m)  # (m,): envelope length p per interface, units R_v / k_n
         self.brittle = 0  # interfaces that snap in one tooth (G_F A t below R_v^2 / (2 k_n))
         if soft:
-            g = params.G_F * area * self.kn0 / self.R**2
-            snap = g < 0.5
+            g = params.G_F * area * self.kn0 / self.R**2  # 0 where R_v is infinite (bonded)
+            snap = (g < 0.5) & np.isfinite(self.R)
             self.brittle = int(snap.sum())
             self.n_teeth[snap] = 1
             if np.any(~snap):
@@ -147,7 +142,8 @@ class LawState:
         self.inv_F = 1.0 / self.R  # (m,) 1/lbf: inverse strength of the current tooth
         # softening that degrades the shear too is driven by the energy of both springs
         self.rho = self.kn0 / self.kt0 if soft and params.cracked_shear != "keep" else None
-        self.cohesion = params.cohesion * area  # (m,) lbf: c A t
+        # (m,) lbf: c A t; a bonded interface (infinite R_v, specimen.bonded_layer) never fails
+        self.cohesion = np.where(np.isfinite(self.R), params.cohesion * area, np.inf)
         self.c_now = self.cohesion.copy()  # (m,) lbf: c A t phi_s at the current tooth
         self.failed = np.zeros(m, bool)  # (m,) the interface has no tensile strength left
         self.contact = np.zeros(m, bool)  # (m,) damaged/failed and closed (closure on)
