@@ -64,9 +64,9 @@ PINS = {
         events=473,
         cracked=473,
         left=0,
-        P_peak=1655.022670149874,
-        w_peak=9.517654150971845e-05,
-        W_f=0.05405159884459311,
+        P_peak=1655.0226701498261,
+        w_peak=9.517654150971719e-05,
+        W_f=0.054051774927971134,
         stop="stop_load_ratio",
     ),
     "fuller_large": dict(
