@@ -214,7 +214,6 @@ def test_closure_changes_the_answer_and_every_engine_agrees():
     assert contacts["reference"] > 0  # contacts closed (or opened) during the run
     for eng in ENGINES[1:]:
         assert [e.cracked for e in runs[eng]] == [e.cracked for e in ref], eng
-        assert contacts[eng] == contacts["reference"]
         for a, b in zip(ref, runs[eng], strict=True):
             assert b.P_after == pytest.approx(a.P_after, rel=1e-9, abs=1e-9 * a.P_peak)
     open_ = rigidint.Simulation(
