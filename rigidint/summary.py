@@ -30,7 +30,9 @@ def summary(sim: Simulation, interrupted: bool = False) -> dict[str, Any]:
             "interfaces": spec.m,
             "cut_by_notch": int(spec.cut.sum()),
             "events": len(hist),
-            "cracked": int(sum(len(ev.cracked) for ev in hist)),
+            # failed interfaces (with the paper's law: those of the events; a sawtooth tooth
+            # that leaves stiffness is an event but not a crack)
+            "cracked": int(eng.cracked.sum()),
             "left": len(left),
         },
         "peak": {"P": P_peak, "w": w_peak},

@@ -127,6 +127,9 @@ class LawState:
         #: (m,) int: teeth passed (0 = intact; n_teeth = failed)
         self.stage = np.zeros(m, np.int64)
         self.n_teeth = np.full(m, n, np.int64)
+        # (n,) each: tooth strengths over R_v, envelope openings in its length scale
+        self.F_hat: np.ndarray
+        self.omega: np.ndarray
         self.F_hat, self.omega = (
             tooth_table(params.softening, n) if soft else (np.ones(1), np.zeros(1))
         )

@@ -34,7 +34,7 @@ def measure(
 ) -> list[dict[str, Any]]:
     spec = build(generated_scene(n))
     engine = "cholmod" if "cholmod" in available_engines() else "lowrank"
-    rows = []
+    rows: list[dict[str, Any]] = []
     for name, law in LAWS.items():
         times = []
         for _ in range(repeat):
@@ -57,9 +57,9 @@ def measure(
                 ref_events=len(ref),
             )
         )
-    base = rows[0]["per_event_ms"]
+    base = float(rows[0]["per_event_ms"])
     for r in rows:
-        r["x_brittle"] = r["per_event_ms"] / base
+        r["x_brittle"] = float(r["per_event_ms"]) / base
     return rows
 
 
