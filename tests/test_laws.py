@@ -233,3 +233,27 @@ def test_bonded_interfaces_never_fail_with_any_law():
     bonded = sim.specimen.bonded
     assert bonded.any() and len(sim.events) == 80
     assert not (sim.engine.law.stage[bonded] > 0).any()
+
+
+def test_bad_law_on_the_command_line_is_one_line_and_exit_2(tmp_path):
+    import subprocess
+    import sys
+
+    res = subprocess.run(
+        [sys.executable, "-m", "rigidint", "run", "paper1987", "--out", str(tmp_path / "o")]
+        + ["--set", "interfaces.cracked_shear='friction'"],
+        capture_output=True,
+        text=True,
+    )
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and "interfaces.cracked_shear" in res.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_contact_iteration_is_capped_with_an_error_naming_the_event(monkeypatch):
+    from rigidint.solve import laws
+
+    monkeypatch.setattr(laws, "MAX_CONTACT_ITERATIONS", 1)
+    sim = rigidint.Simulation(rigidint.load_scene("compression", {"run.max_events": 80}))
+    with pytest.raises(RigidintError, match=r"interfaces.closure: event \d+: the contact"):
+        sim.run()
