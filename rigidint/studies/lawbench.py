@@ -2,7 +2,7 @@
 of the exact fast engine against the brittle paper law on the same specimen in the same process,
 and the largest relative difference of P_peak from the reference engine over its first events.
 
-    python -c "from rigidint.studies.lawbench import table; print(table())"
+    python -c "from rigidint.studies.lawbench import table; print(table(repeat=5))"
 """
 
 from __future__ import annotations
@@ -35,13 +35,17 @@ def measure(
     spec = build(generated_scene(n))
     engine = "cholmod" if "cholmod" in available_engines() else "lowrank"
     rows: list[dict[str, Any]] = []
-    for name, law in LAWS.items():
-        times = []
-        for _ in range(repeat):
+    # the laws take turns in each repeat, so that a change of the machine's load hits them alike
+    times: dict[str, list[float]] = {name: [] for name in LAWS}
+    hists: dict[str, list] = {}
+    for _ in range(repeat):
+        for name, law in LAWS.items():
             eng = Engine(spec, StopRules(max_events=events), engine, law=law)
             t = time.perf_counter()
-            hist = list(eng.run())
-            times.append((time.perf_counter() - t) / max(len(hist), 1))
+            hists[name] = list(eng.run())
+            times[name].append((time.perf_counter() - t) / max(len(hists[name]), 1))
+    for name, law in LAWS.items():
+        hist = hists[name]
         ref = list(Engine(spec, StopRules(max_events=ref_events), "reference", law=law).run())
         err = max(abs(a.P_peak - b.P_peak) / a.P_peak for a, b in zip(ref, hist, strict=False))
         same = all(a.cracked == b.cracked for a, b in zip(ref, hist, strict=False))
@@ -51,7 +55,7 @@ def measure(
                 engine=engine,
                 dof=3 * spec.packing.n,
                 events=len(hist),
-                per_event_ms=1e3 * statistics.median(times),
+                per_event_ms=1e3 * statistics.median(times[name]),
                 err=err,
                 same=same,
                 ref_events=len(ref),
@@ -66,7 +70,8 @@ def measure(
 def table(**kw: Any) -> str:
     rows = measure(**kw)
     out = [
-        "| law | engine | DOF | events | per event (ms, median of 3) | x brittle | "
+        f"| law | engine | DOF | events | per event (ms, median of {kw.get('repeat', 3)}) | "
+        "x brittle | "
         "max rel err P_peak vs reference | same events |",
         "|---|---|---|---|---|---|---|---|",
     ]
