@@ -151,12 +151,14 @@ def fig_instant(res: RunResult, z: InstantZone, cells: list[np.ndarray]):
     for ids, (ls, lw, _) in zip(force_levels(st.ratio, st.cracked, st.gone), styles, strict=True):
         if len(ids):
             seg = np.stack([x[spec.i[ids]], x[spec.j[ids]]], axis=1)
-            ax.add_collection(LineCollection(seg, colors="black", linestyles=ls, linewidths=lw))
+            ax.add_collection(
+                LineCollection(list(seg), colors="black", linestyles=ls, linewidths=lw)
+            )
     cr = np.flatnonzero(st.cracked)
     if len(cr):
         ax.add_collection(
             LineCollection(
-                polyline_segments(crack_lines(spec, cr)), colors="#b2182b", linewidths=1.4
+                list(polyline_segments(crack_lines(spec, cr))), colors="#b2182b", linewidths=1.4
             )
         )
     zone = z.zone
