@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import rigidint
-from rigidint.studies.fpz import process_zone
+from rigidint.studies import fpz
 
 LIGAMENT = 6.0  # in^2: tension_softening.toml, (8 - 2) in x 1 in
 
@@ -37,7 +37,9 @@ def test_energy_is_objective_on_halving_the_particles_and_the_brittle_one_is_not
     assert abs(brittle[1] / brittle[0] - 1) > 0.3  # measured -57 %
 
 
-def band(D: float, seed: int, softening: str) -> float:
+def bands(D: float, seed: int, softening: str) -> tuple[float, float]:
+    """(failed, energy): widths in d_max of the band holding 90 % of the failed interfaces
+    (fpz.count_band) and of the post-peak released energy (fpz.process_zone), at the end."""
     over = {
         "specimen.width": D,
         "specimen.height": D,
@@ -49,14 +51,14 @@ def band(D: float, seed: int, softening: str) -> float:
     }
     sim = rigidint.Simulation(rigidint.load_scene("size_effect", over))
     sim.run()
-    spec, eng = sim.specimen, sim.engine
-    centers = spec.network.c[spec.network_id][eng.cracked]
-    return process_zone(centers, 1.6).width_dmax
+    spec = sim.specimen
+    failed = fpz.count_band(fpz.cracked_centers(spec, sim.engine.cracked), 1.6).width_dmax
+    return failed, fpz.process_zone(spec, sim.events, 1.6).width_dmax
 
 
 @pytest.mark.slow
 def test_band_of_failed_interfaces_stays_narrow_with_softening():
-    soft = np.mean([band(32.0, s, "linear") for s in (0, 1)])
-    brittle = np.mean([band(32.0, s, "brittle") for s in (0, 1)])
-    assert soft < 3.0  # measured 0.88 and 1.36 (seeds 0-3: 1.3 ± 0.6; 1.3-2.1 over D = 8-64 in)
-    assert brittle > 2 * soft  # measured 7.8 and 6.4 (fuller 0.4-1.6 in, at 6 w_peak)
+    soft = np.mean([bands(32.0, s, "linear")[0] for s in (0, 1)])
+    brittle = np.mean([bands(32.0, s, "brittle")[0] for s in (0, 1)])
+    assert soft < 3.0  # measured 0.88 and 1.36 (1.3-2.1 over D = 8-64 in, docs/mechanics.md)
+    assert brittle > 2 * soft  # measured 7.8 and 6.4
