@@ -46,7 +46,7 @@ def cluster():
 
 
 def plan(sets: list[str], seeds: str) -> Plan:
-    return Plan(load_scene(SCENE), parse_sets(sets), parse_seeds(seeds))
+    return Plan(load_scene(SCENE), parse_sets(sets), tuple(parse_seeds(seeds)))
 
 
 def rows_of(out: Path) -> list[dict[str, str]]:
@@ -203,9 +203,9 @@ def test_a_resume_cannot_mix_two_sweeps(cluster, tmp_path):
 
 
 def test_seed_lists_and_value_lists():
-    assert parse_seeds("0:4") == (0, 1, 2, 3)
-    assert parse_seeds("1,5,9:12") == (1, 5, 9, 10, 11)
-    assert parse_seeds("0:10:5") == (0, 5)
+    assert parse_seeds("0:4") == [0, 1, 2, 3]
+    assert parse_seeds("1,5,9:12") == [1, 5, 9, 10, 11]
+    assert parse_seeds("0:10:5") == [0, 5]
     for bad, what in [("x", "not a seed list"), ("3:1", "no seeds"), ("1,1", "repeats")]:
         with pytest.raises(RigidintError, match=what):
             parse_seeds(bad)
@@ -262,9 +262,10 @@ def test_the_solver_and_the_cli_import_without_dask_or_matplotlib():
 
 def test_workers_with_another_rigidint_are_refused(cluster, monkeypatch):
     from rigidint.studies import sweep
+    from rigidint.studies.sweep import runner
 
     _, client = cluster
     sweep.check_workers(client)  # the same version: fine
-    monkeypatch.setattr(sweep, "__version__", "9.9")
+    monkeypatch.setattr(runner, "__version__", "9.9")
     with pytest.raises(RigidintError, match="install the same rigidint"):
         sweep.check_workers(client)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ..io.particles import MAX_ROWS, read_rows
 from ..scene import Scene, load_scene
 
 
@@ -26,4 +27,13 @@ def load(args: argparse.Namespace) -> Scene:
     overrides = list(args.overrides)
     if getattr(args, "particles", None):
         overrides.append(f"particles.file={Path(args.particles).resolve().as_posix()!r}")
-    return load_scene(args.scene, overrides)
+    scene = load_scene(args.scene, overrides)
+    check_particle_file(scene, force=getattr(args, "force", False))
+    return scene
+
+
+def check_particle_file(scene: Scene, force: bool = False) -> None:
+    """At the boundary, before any output: a scene's particle CSV is a regular UTF-8 file of
+    at most ``MAX_ROWS`` rows (any number with ``--force``)."""
+    if scene["particles"]["file"]:
+        read_rows(scene["particles"]["file"], None if force else MAX_ROWS)

@@ -13,10 +13,11 @@ import os
 # one BLAS thread: the per-event dense products are small, and threads oversubscribe 2 cores
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import sys
+import warnings
 
 from .. import __version__
 from ..errors import RigidintError
-from . import bench, report, run, scenes, serve, stress, sweep
+from . import bench, report, run, scenes, serve, signals, stress, sweep
 
 COMMANDS = {
     "run": run,
@@ -49,15 +50,32 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = parser().parse_args(argv)
-    try:
-        return int(COMMANDS[args.command].main(args) or 0)
-    except RigidintError as e:
-        print(f"rigidint: error: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("rigidint: interrupted", file=sys.stderr)
-        return 130
+    """Run one command; its exit status: 0, 1 (some realizations of a sweep failed), 2 (bad
+    input or outputs that cannot be written: one line on stderr), 128 + a signal's number (130,
+    143, 129: interrupted by SIGINT, SIGTERM, SIGHUP; what was computed is written)."""
+    with signals.handled(), warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            args = parser().parse_args(argv)
+            status = int(COMMANDS[args.command].main(args) or 0)
+        except RigidintError as e:
+            print(f"rigidint: error: {_one_line(str(e))}", file=sys.stderr)
+            return 2
+        except RecursionError:
+            print("rigidint: error: input nested too deep", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:
+            print("rigidint: interrupted", file=sys.stderr)
+            return signals.status()
+    if caught:  # numerical warnings of a run that succeeded: one line, not Python's two
+        w = caught[0]
+        more = f" (and {len(caught) - 1} more)" if len(caught) > 1 else ""
+        print(f"rigidint: warning: {_one_line(str(w.message))}{more}", file=sys.stderr)
+    return status
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
 
 
 if __name__ == "__main__":

@@ -8,8 +8,11 @@ import time
 from ..errors import RigidintError
 from ..io.outputs import OutputDir
 from ..studies.fpz import seed_study
-from ..studies.report import FIG_DPI, SEED_FRACTIONS, _f, parse_seeds, run, write_report
+from ..studies.report import FIG_DPI, SEED_FRACTIONS, _f, run, write_report
+from ..studies.seeds import parse_seeds
+from . import signals
 from .args import load, scene_args
+from .run import force_arg
 
 
 def add_parser(sub) -> None:
@@ -22,6 +25,7 @@ def add_parser(sub) -> None:
         help="also measure the process-zone width over seeds A..B-1 (or a comma list)",
     )
     p.add_argument("--dpi", type=int, default=FIG_DPI, help=f"PNG resolution (default {FIG_DPI})")
+    force_arg(p)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -36,15 +40,25 @@ def main(args: argparse.Namespace) -> int:
     scene = load(args)
     seeds = parse_seeds(args.seeds) if args.seeds else None
     t0 = time.perf_counter()
-    out = OutputDir(args.out)
+    with signals.deferred():
+        out = OutputDir(args.out, force=args.force, command="report")
     try:
         res = run(scene)
         study = seed_study(scene, seeds, SEED_FRACTIONS) if seeds else None
         num = write_report(res, out, study, args.dpi)
+        with signals.deferred():
+            out.commit()
+    except OSError as e:
+        with signals.deferred(raise_after=False):
+            out.discard()
+        raise RigidintError(
+            f"--out: cannot write {e.filename or args.out}: {e.strerror or e}; "
+            f"the previous {args.out} is kept"
+        ) from None
     except BaseException:
-        out.discard()
+        with signals.deferred(raise_after=False):
+            out.discard()
         raise
-    out.commit()
     pk = num["peak"]
     print(
         f"{num['counts']['events']} events, peak {pk['P']:.6g} lbf at w = {pk['w']:.6g} in; "

@@ -7,8 +7,10 @@ import sys
 import time
 
 from ..api import Simulation
+from ..errors import RigidintError
 from ..io.outputs import OutputDir, write_events, write_interfaces, write_json, write_particles
 from ..solve.names import ENGINES
+from . import signals
 from .args import load, scene_args
 
 
@@ -18,6 +20,15 @@ def add_parser(sub) -> None:
     p.add_argument("--out", default="out", help="output folder (default: out)")
     p.add_argument("--engine", choices=list(ENGINES), help="linear algebra engine")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    force_arg(p)
+
+
+def force_arg(p) -> None:
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace an --out that holds other files, and read a particle CSV of any length",
+    )
 
 
 class Progress:
@@ -49,7 +60,8 @@ class Progress:
 
 
 def run_to_end(sim: Simulation, progress: Progress | None = None) -> bool:
-    """Run ``sim`` to its stop rule; True if Ctrl-C interrupted it (the events so far stay)."""
+    """Run ``sim`` to its stop rule; True if a signal (SIGINT, SIGTERM, SIGHUP) interrupted it
+    (the events so far stay)."""
     try:
         sim.run(progress.update if progress else None)
         return False
@@ -60,29 +72,46 @@ def run_to_end(sim: Simulation, progress: Progress | None = None) -> bool:
             progress.close()
 
 
+def write_outputs(out: OutputDir, sim: Simulation, interrupted: bool) -> None:
+    """The files the scene asks for, into ``out``'s staging folder; a failed write (a full disk,
+    no permission) is one line and leaves the previous outputs as they were."""
+    o, spec = sim.scene["output"], sim.specimen
+    name = ""
+    try:
+        if o["particles"]:
+            write_particles(out.path(name := "particles.csv"), spec)
+        if o["interfaces"]:
+            write_interfaces(out.path(name := "interfaces.csv"), spec)
+        if o["events"]:
+            write_events(out.path(name := "events.csv"), sim.events)
+        if o["summary"]:
+            write_json(out.path(name := "summary.json"), sim.summary(interrupted))
+    except OSError as e:
+        raise RigidintError(
+            f"--out: cannot write {name} in {out.out}: {e.strerror or e}; "
+            f"the previous {out.out} is kept"
+        ) from None
+
+
 def main(args: argparse.Namespace) -> int:
     scene = load(args)
-    out = OutputDir(args.out)
+    with signals.deferred():  # a signal here leaves no staging folder behind
+        out = OutputDir(args.out, force=args.force)
     try:
         sim = Simulation(scene, engine=args.engine)
-        interrupted = run_to_end(sim, Progress(sim, not args.quiet))
-        o, spec = scene["output"], sim.specimen
-        if o["particles"]:
-            write_particles(out.path("particles.csv"), spec)
-        if o["interfaces"]:
-            write_interfaces(out.path("interfaces.csv"), spec)
-        if o["events"]:
-            write_events(out.path("events.csv"), sim.events)
-        if o["summary"]:
-            write_json(out.path("summary.json"), sim.summary(interrupted))
+        interrupted = run_to_end(sim, Progress(sim, not args.quiet)) or signals.received()
+        with signals.deferred(raise_after=False):  # the write is never cut in half
+            write_outputs(out, sim, interrupted)
+            out.commit()
     except BaseException:
-        out.discard()
+        with signals.deferred(raise_after=False):
+            out.discard()
         raise
-    out.commit()
     P, w = sim.peak
+    stop = "interrupted" if interrupted else sim.stop_reason
     print(
-        f"{len(sim.events)} events ({sim.stop_reason or 'interrupted'}), peak {P:.6g} lbf at "
-        f"w = {w:.6g} in, {spec.n_kept}/{spec.n_generated} particles, {spec.m} interfaces "
-        f"-> {args.out}"
+        f"{len(sim.events)} events ({stop}), peak {P:.6g} lbf at "
+        f"w = {w:.6g} in, {sim.specimen.n_kept}/{sim.specimen.n_generated} particles, "
+        f"{sim.specimen.m} interfaces -> {args.out}"
     )
-    return 130 if interrupted else 0
+    return signals.status() if interrupted or signals.received() else 0

@@ -10,18 +10,18 @@ from typing import Any
 
 from ..errors import RigidintError
 from ..scene import load_scene
+from ..studies.seeds import parse_seeds
 from ..studies.sweep import (
     QUANTITIES,
-    RESULTS,
+    REJECTED,
     Plan,
+    ResultTable,
     cell,
     check_workers,
     local_cluster,
-    parse_seeds,
+    open_table,
     parse_sets,
     plot_summary,
-    read_results,
-    row_key,
     run_sweep,
     statistics,
 )
@@ -62,7 +62,9 @@ def make_plan(args: argparse.Namespace) -> Plan:
     base = []
     if args.particles:
         base.append(f"particles.file={Path(args.particles).resolve().as_posix()!r}")
-    plan = Plan(load_scene(args.scene, base), parse_sets(args.overrides), parse_seeds(args.seeds))
+    plan = Plan(
+        load_scene(args.scene, base), parse_sets(args.overrides), tuple(parse_seeds(args.seeds))
+    )
     if plan.scene["particles"]["file"] and len(plan.seeds) > 1:
         raise RigidintError(
             f"--seeds: the particles come from a file ({plan.scene['particles']['file']}), so "
@@ -77,7 +79,11 @@ def main(args: argparse.Namespace) -> int:
         raise RigidintError(f"--workers: must be >= 1, got {args.workers}")
     if args.workers is not None and args.scheduler:
         raise RigidintError("--workers: applies to the local cluster; not with --scheduler")
+    if not args.out.strip():
+        raise RigidintError("--out: must name a folder, got an empty string")
     out = Path(args.out)
+    table = open_table(out, plan)  # refused here, before any work, if it is not this sweep's
+    report_rejected(table)
     t0 = time.perf_counter()
     client, cluster = _connect(args)
     try:
@@ -94,15 +100,16 @@ def main(args: argparse.Namespace) -> int:
         )
         shown = [ax.keys[0] for ax in plan.axes if len(ax.steps) > 1]
         line = _LinePrinter(time.perf_counter(), shown, quiet=args.quiet)
-        outcome = run_sweep(plan, out, client, retry_errors=args.retry_errors, on_row=line)
+        outcome = run_sweep(
+            plan, out, client, retry_errors=args.retry_errors, on_row=line, table=table
+        )
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
     wall = time.perf_counter() - t0
-    keys = plan.keys()
-    rows = [r for r in read_results(out / RESULTS) if row_key(r, plan) in keys]
-    plots = plot_summary(out) if rows else []
+    rows = table.valid_rows(plan.keys())
+    plots = plot_summary(out, rows) if rows else []
     print(
         f"{outcome.computed} computed, {outcome.skipped} already in {out}, "
         f"{outcome.errors} failed, of {outcome.total}; {wall:.1f} s wall (cluster included)"
@@ -122,6 +129,18 @@ def main(args: argparse.Namespace) -> int:
     if outcome.interrupted:
         return 130
     return 1 if outcome.errors else 0
+
+
+def report_rejected(table: ResultTable) -> None:
+    """One line per malformed row of the table read (at most 5, then a count) on stderr."""
+    for r in table.rejected[:5]:
+        print(
+            f"sweep: {table.path} line {r.line} {r.reason}: skipped (its task runs again; the "
+            f"line goes to {REJECTED})",
+            file=sys.stderr,
+        )
+    if len(table.rejected) > 5:
+        print(f"sweep: ... and {len(table.rejected) - 5} more malformed lines", file=sys.stderr)
 
 
 def _connect(args: argparse.Namespace) -> tuple[Any, Any]:

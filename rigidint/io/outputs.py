@@ -1,17 +1,30 @@
-"""Writing a run's outputs (CSV and JSON), atomically."""
+"""Writing a run's outputs (CSV and JSON) into an output folder that is replaced as a whole.
+
+``OutputDir`` stages every file in a hidden folder next to ``--out`` (inside it where ``--out``
+is a mount point or its parent is on another device, or not writable), and only when all are
+written and synced does the staged folder replace ``--out``: a run that fails, is interrupted
+before it writes, or meets a full disk leaves the previous results as they were, and a run never
+leaves its files beside another run's. A folder holding anything but a rigidint output is
+refused unless ``force``. A staging folder left by a killed run is removed the next time (and a
+previous output it had moved aside is put back).
+"""
 
 from __future__ import annotations
 
+import errno
 import json
 import os
+import secrets
 import shutil
-import tempfile
+import socket
+import time
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .. import __version__
 from ..errors import RigidintError
 from ..model.specimen import Specimen
 from ..solve.events import Event
@@ -80,28 +93,203 @@ def _json_default(o: Any) -> Any:
     raise TypeError(type(o).__name__)
 
 
-class OutputDir:
-    """Files go to a hidden sibling folder first and move into place only on success."""
+#: written into every output folder: what wrote it (so that a rerun may replace it as a whole)
+MARKER = ".rigidint.json"
+_STAGE = "rigidint-stage"
+_OLD = "rigidint-old"
 
-    def __init__(self, out: str | Path):
+
+def _host() -> str:
+    return "".join(c if c.isalnum() else "_" for c in socket.gethostname())[:40] or "host"
+
+
+def _name(tag: str) -> str:
+    """``{tag}.{pid}.{random}.{host}``: a killed run's folder is known by its pid and host."""
+    return f"{tag}.{os.getpid()}.{secrets.token_hex(4)}.{_host()}"
+
+
+def _owner_gone(name: str, tag: str) -> bool:
+    """Whether ``name`` ends in a ``_name(tag)`` of a process of this host that has ended."""
+    head, sep, rest = name.rpartition(f"{tag}.")
+    parts = rest.split(".", 2)
+    if not sep or len(parts) != 3 or not parts[0].isdigit() or parts[2] != _host():
+        return False
+    try:
+        os.kill(int(parts[0]), 0)
+    except ProcessLookupError:
+        return True
+    except (PermissionError, OverflowError):
+        return False
+    return False
+
+
+def _fsync_dir(path: Path) -> None:
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _remove(path: Path) -> None:
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path)
+    else:
+        path.unlink()
+
+
+def _entries(folder: Path) -> list[str]:
+    return sorted(e.name for e in folder.iterdir() if _STAGE not in e.name)
+
+
+def check_out(out: str | Path) -> Path:
+    """``--out`` as an absolute path; refused: empty, the current folder or one above it."""
+    text = os.fspath(out)
+    if not text.strip():
+        raise RigidintError("--out: must name a folder, got an empty string")
+    target = Path(os.path.abspath(text))
+    if os.path.lexists(target) and target.is_symlink():
+        target = target.resolve()
+    cwd = Path.cwd().resolve()
+    if target == cwd or target in cwd.parents:
+        raise RigidintError(
+            f"--out: {text} is the current folder or one above it; name a folder for the outputs"
+        )
+    return target
+
+
+class OutputDir:
+    """An output folder written as a whole: stage the files, then replace ``out`` with them.
+
+    ``path(name)`` is where to write a file; ``commit()`` puts the files in place (and a
+    ``.rigidint.json`` naming them); ``discard()`` drops them, leaving ``out`` as it was.
+    ``force``: replace a folder that holds other things than a rigidint output.
+    """
+
+    def __init__(self, out: str | Path, *, force: bool = False, command: str = "run"):
         self.out = Path(out)
-        if self.out.exists() and not self.out.is_dir():
+        self.target = check_out(out)
+        self.command = command
+        parent = self.target.parent
+        if os.path.lexists(self.target) and not self.target.is_dir():
             raise RigidintError(f"--out: {out} exists and is not a directory")
-        parent = self.out.resolve().parent
         if not parent.is_dir():
             raise RigidintError(f"--out: the parent folder {parent} does not exist")
-        if not os.access(parent, os.W_OK):
-            raise RigidintError(f"--out: cannot write in {parent}")
-        self.tmp = Path(tempfile.mkdtemp(prefix=f".{self.out.name}.", dir=parent))
+        self._clean_stale()
+        exists = self.target.is_dir()
+        if exists:
+            self._check_replaceable(force)
+        sibling = os.access(parent, os.W_OK | os.X_OK) and (
+            not exists or os.stat(parent).st_dev == os.stat(self.target).st_dev
+        )
+        if not sibling and not (exists and os.access(self.target, os.W_OK | os.X_OK)):
+            raise RigidintError(f"--out: cannot write in {parent if not exists else out}")
+        #: True: stage next to out and swap folders; False: stage inside out (a mount point)
+        self.sibling = sibling
+        base = parent if sibling else self.target
+        prefix = f".{self.target.name}." if sibling else "."
+        self.tmp = base / (prefix + _name(_STAGE))
+        try:
+            self.tmp.mkdir()
+        except OSError as e:
+            raise RigidintError(f"--out: cannot write in {base}: {e.strerror or e}") from None
+
+    def _check_replaceable(self, force: bool) -> None:
+        names = _entries(self.target)
+        if not names or MARKER in names or force:
+            return
+        shown = ", ".join(names[:4]) + (", ..." if len(names) > 4 else "")
+        raise RigidintError(
+            f"--out: {self.out} holds files that are not a rigidint output ({shown}); give a new "
+            "or empty folder, or --force to replace it as a whole"
+        )
+
+    def _clean_stale(self) -> None:
+        """Remove staging folders of killed runs; put back an output one had moved aside."""
+        parent, name = self.target.parent, self.target.name
+        try:
+            around = [e for e in parent.iterdir() if e.name.startswith(f".{name}.rigidint-")]
+            inside = (
+                [e for e in self.target.iterdir() if e.name.startswith(f".{_STAGE}.")]
+                if self.target.is_dir()
+                else []
+            )
+        except OSError:
+            return
+        for e in around:
+            if _owner_gone(e.name, _OLD) and not os.path.lexists(self.target):
+                os.rename(e, self.target)  # killed between the two renames of a commit
+        for e in [*around, *inside]:
+            if os.path.lexists(e) and (_owner_gone(e.name, _STAGE) or _owner_gone(e.name, _OLD)):
+                shutil.rmtree(e, ignore_errors=True)
 
     def path(self, name: str) -> Path:
         return self.tmp / name
 
     def commit(self) -> None:
-        self.out.mkdir(exist_ok=True)
+        """Sync the staged files, then replace ``out`` with them."""
+        try:
+            self._commit()
+        except OSError as e:
+            self.discard()
+            what = e.filename or self.out
+            raise RigidintError(
+                f"--out: cannot write {what}: {e.strerror or e}; the previous {self.out} is kept"
+            ) from None
+
+    def _commit(self) -> None:
+        files = sorted(f.name for f in self.tmp.iterdir())
+        marker = {"written_by": f"rigidint {__version__}", "command": self.command}
+        marker |= {"time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "files": files}
+        with open(self.tmp / MARKER, "w", encoding="utf-8") as fh:
+            json.dump(marker, fh, indent=2)
+            fh.write("\n")
         for f in self.tmp.iterdir():
-            os.replace(f, self.out / f.name)
+            with open(f, "rb+") as fh:
+                os.fsync(fh.fileno())
+        if self.sibling:
+            try:
+                self._swap()
+                return
+            except OSError as e:  # out became a mount point, or moved: stage inside it
+                if e.errno not in (errno.EXDEV, errno.EBUSY, errno.ENOTEMPTY, errno.EEXIST):
+                    raise
+                inside = self.target / ("." + _name(_STAGE))
+                self.target.mkdir(exist_ok=True)
+                shutil.copytree(self.tmp, inside)
+                shutil.rmtree(self.tmp)
+                self.tmp, self.sibling = inside, False
+        self._replace_inside()
+
+    def _swap(self) -> None:
+        """out -> a hidden folder, the staged folder -> out, then the hidden folder removed."""
+        parent = self.target.parent
+        if not os.path.lexists(self.target):
+            os.rename(self.tmp, self.target)
+        else:
+            old = parent / f".{self.target.name}.{_name(_OLD)}"
+            os.rename(self.target, old)
+            try:
+                os.rename(self.tmp, self.target)
+            except OSError:
+                os.rename(old, self.target)
+                raise
+            shutil.rmtree(old, ignore_errors=True)
+        _fsync_dir(parent)
+
+    def _replace_inside(self) -> None:
+        """Staged inside out (out is a mount point): old entries out, the staged files in."""
+        for name in _entries(self.target):
+            _remove(self.target / name)
+        for f in self.tmp.iterdir():
+            os.replace(f, self.target / f.name)
         self.tmp.rmdir()
+        _fsync_dir(self.target)
 
     def discard(self) -> None:
         shutil.rmtree(self.tmp, ignore_errors=True)

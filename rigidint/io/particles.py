@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import csv
+import io
+import os
 from pathlib import Path
 
 import numpy as np
@@ -10,19 +12,21 @@ from scipy.spatial import cKDTree
 
 from ..errors import RigidintError
 from ..model.packing import Packing
+from .files import open_regular
+
+#: the most rows the command line reads from a particle CSV without --force (the largest
+#: benchmarked specimen holds 100,000 particles)
+MAX_ROWS = 250_000
 
 
-def read_particles(path: str | Path, width: float | None, height: float) -> Packing:
-    """A CSV with header x,y,r (extra columns ignored); particle ids are row order."""
-    try:
-        with open(path, newline="", encoding="utf-8") as fh:
-            reader = csv.reader(fh)
-            header = [h.strip() for h in next(reader, [])]
-            rows = [row for row in reader if row and any(c.strip() for c in row)]
-    except (OSError, UnicodeDecodeError) as e:
-        raise RigidintError(f"particles.file: cannot read {path}: {e}") from None
-    except csv.Error as e:
-        raise RigidintError(f"particles.file: {path} is not a CSV file: {e}") from None
+def read_particles(
+    path: str | Path, width: float | None, height: float, max_rows: int | None = None
+) -> Packing:
+    """A CSV with header x,y,r (extra columns ignored); particle ids are row order.
+
+    A regular file of UTF-8 text (a BOM accepted); ``max_rows``: refuse more rows than that.
+    """
+    header, rows = read_rows(path, max_rows)
     missing = [c for c in ("x", "y", "r") if c not in header]
     if missing:
         raise RigidintError(
@@ -71,3 +75,40 @@ def read_particles(path: str | Path, width: float | None, height: float) -> Pack
         height=float(height),
         class_edges=np.array([2 * r.min(), 2 * r.max()]),
     )
+
+
+def read_rows(path: str | Path, max_rows: int | None = None) -> tuple[list[str], list[list[str]]]:
+    """(header, the non-blank rows) of a CSV file, checked: a regular file, UTF-8 text (BOM
+    accepted), a CSV, at most ``max_rows`` rows (None: any number)."""
+    what = "particles.file"
+    fd = open_regular(path, what)
+    with os.fdopen(fd, "rb") as raw:
+        head = raw.read(4)
+        raw.seek(0)
+        if head.startswith((b"\xff\xfe", b"\xfe\xff")):
+            raise RigidintError(f"{what}: {path} is UTF-16 text; save it as UTF-8")
+        text = io.TextIOWrapper(raw, encoding="utf-8-sig", newline="")
+        try:
+            reader = csv.reader(text)
+            header = [h.strip() for h in next(reader, [])]
+            rows = []
+            for row in reader:
+                if row and any(c.strip() for c in row):
+                    rows.append(row)
+                    if max_rows is not None and len(rows) > max_rows:
+                        raise RigidintError(
+                            f"{what}: {path} holds more than {max_rows:,} rows; "
+                            "--force reads it anyway"
+                        )
+        except UnicodeDecodeError as e:
+            raise RigidintError(
+                f"{what}: {path} is not UTF-8 text ({e.reason} at byte {e.start} of a block); "
+                "save it as UTF-8"
+            ) from None
+        except OSError as e:
+            raise RigidintError(f"{what}: cannot read {path}: {e.strerror or e}") from None
+        except csv.Error as e:
+            raise RigidintError(f"{what}: {path} is not a CSV file: {e}") from None
+    if any("\x00" in c for c in header):
+        raise RigidintError(f"{what}: {path} is binary, not text (it holds NUL bytes)")
+    return header, rows

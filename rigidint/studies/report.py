@@ -40,6 +40,7 @@ from .fpz import (
     run_instants,
 )
 from .instants import DECLINE, PLATEAU, TAIL
+from .seeds import parse_seeds  # noqa: F401  (the one seed grammar, shared with sweep)
 
 FIG_DPI = 150
 FONT_SIZE = 10
@@ -76,23 +77,6 @@ def run(scene: Scene) -> RunResult:
     d_max = largest_diameter(scene, spec)
     zones = run_instants(spec, eng, d_max)
     return RunResult(scene, spec, eng, d_max, zones, time.perf_counter() - t0)
-
-
-def parse_seeds(text: str) -> list[int]:
-    """'0:10' (Python range), '3' or '1,4,7' -> seeds."""
-    try:
-        if ":" in text:
-            a, b = text.split(":", 1)
-            seeds = list(range(int(a), int(b)))
-        else:
-            seeds = [int(s) for s in text.split(",") if s.strip()]
-    except ValueError:
-        raise RigidintError(
-            f"--seeds: {text!r} must be A:B (seeds A..B-1) or a comma list, e.g. 0:10"
-        ) from None
-    if not seeds or min(seeds) < 0:
-        raise RigidintError(f"--seeds: {text!r} gives no seeds >= 0")
-    return seeds
 
 
 # -- figures -----------------------------------------------------------------------------------

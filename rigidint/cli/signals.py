@@ -1,0 +1,80 @@
+"""SIGINT, SIGTERM and SIGHUP, handled alike: the command stops, keeps what it has, and exits
+with 128 + the signal's number (130, 143, 129).
+
+``handled()`` makes each of them raise ``Interrupted`` (a KeyboardInterrupt) in the main thread;
+inside ``deferred()`` (while results are being written and moved into place) a signal is only
+noted, so that a write is never cut in half.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from types import FrameType
+
+SIGNALS = tuple(
+    s
+    for s in (signal.SIGINT, getattr(signal, "SIGTERM", None), getattr(signal, "SIGHUP", None))
+    if s
+)
+
+
+class Interrupted(KeyboardInterrupt):
+    """Raised by a handled signal; ``signum`` is the signal's number."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+class _State:
+    received: list[int] = []  # signals received since handled() began, in order
+    deferring = 0  # depth of deferred() blocks
+
+
+def _handler(signum: int, frame: FrameType | None) -> None:
+    _State.received.append(signum)
+    if not _State.deferring:
+        raise Interrupted(signum)
+
+
+def status() -> int:
+    """The exit status after an interruption: 128 + the first signal received (130: SIGINT)."""
+    return 128 + (_State.received[0] if _State.received else signal.SIGINT)
+
+
+def received() -> bool:
+    return bool(_State.received)
+
+
+@contextmanager
+def handled() -> Iterator[None]:
+    """Install the handlers for the block (main thread only; elsewhere a no-op)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {s: signal.getsignal(s) for s in SIGNALS}
+    _State.received, _State.deferring = [], 0
+    for s in SIGNALS:
+        signal.signal(s, _handler)
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+@contextmanager
+def deferred(raise_after: bool = True) -> Iterator[None]:
+    """Signals that arrive in the block are noted, and raised at its end if ``raise_after``
+    (else ``received()`` tells)."""
+    _State.deferring += 1
+    before = len(_State.received)
+    try:
+        yield
+    finally:
+        _State.deferring -= 1
+    if raise_after and not _State.deferring and len(_State.received) > before:
+        raise Interrupted(_State.received[before])
