@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import RigidintError
+from .io.files import MAX_SCENE_BYTES, read_text
 from .solve.names import ENGINES
 
 _NUM = (int, float)
@@ -144,14 +145,14 @@ def load_scene(path: str | Path, overrides: list[str] | None = None) -> Scene:
     """Read and validate a scene (a file, or a packaged scene's name); ``overrides`` are
     'table.key=value' strings (TOML values)."""
     p = scene_file(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as e:
-        raise RigidintError(f"scene: cannot read {path}: {e.strerror or e}") from None
+    text = read_text(p, "scene", MAX_SCENE_BYTES)
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise RigidintError(f"scene: {path} is not valid TOML: {e}") from None
+    except RecursionError:
+        raise RigidintError(f"scene: {path} nests arrays or tables too deep") from None
+    _check_depth("scene", raw)
     top = {k: raw.pop(k) for k in list(raw) if k in TOP_LEVEL}
     for k, v in top.items():
         if not isinstance(v, str):
@@ -177,9 +178,36 @@ def load_scene(path: str | Path, overrides: list[str] | None = None) -> Scene:
 def parse_value(text: str) -> Any:
     """A --set value: a TOML value if it parses as one, else a bare string."""
     try:
-        return tomllib.loads(f"v = {text}")["v"]
+        value = tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text
+    except RecursionError:
+        raise RigidintError(f"--set: {_short(text)} nests arrays too deep") from None
+    _check_depth("--set", value)
+    return value
+
+
+#: how deep values may nest: a scene is tables of values, lists of numbers and [[supports]] with
+#: a box region (depth 4); anything deeper is a mistake
+MAX_DEPTH = 6
+
+
+def _check_depth(where: str, value: Any, depth: int = 0, path: str = "") -> None:
+    """Refuse values nested deeper than MAX_DEPTH, naming the key (iteratively bounded)."""
+    if depth > MAX_DEPTH:
+        raise RigidintError(
+            f"{where}: {path or 'a value'} nests arrays or tables deeper than {MAX_DEPTH} levels"
+        )
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _check_depth(where, v, depth + 1, f"{path}.{k}" if path else str(k))
+    elif isinstance(value, list):
+        for v in value:
+            _check_depth(where, v, depth + 1, path)
+
+
+def _short(text: str, n: int = 40) -> str:
+    return repr(text if len(text) <= n else text[:n] + "...")
 
 
 def _validate(raw: dict[str, Any], base: Path) -> dict[str, dict[str, Any]]:
@@ -286,12 +314,19 @@ def _positive(name: str, v: float) -> None:
         raise RigidintError(f"{name}: must be > 0, got {v}")
 
 
+#: the largest specimen dimension accepted, in in (about 25 km: beyond it squares overflow)
+MAX_LENGTH = 1e6
+
+
 def _check_ranges(v: dict[str, dict[str, Any]], base: Path) -> None:
     s, m, p, r = v["specimen"], v["material"], v["particles"], v["run"]
     if s["width"] != "auto":
         _positive("specimen.width", s["width"])
     _positive("specimen.height", s["height"])
     _positive("specimen.thickness", s["thickness"])
+    for k in ("width", "height", "thickness"):
+        if s[k] != "auto" and s[k] > MAX_LENGTH:
+            raise RigidintError(f"specimen.{k}: must be at most {MAX_LENGTH:g} in, got {s[k]:g}")
     for k in ("E", "G", "ft"):
         _positive(f"material.{k}", m[k])
     if not v["interfaces"]["beta"] > 1:

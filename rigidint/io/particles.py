@@ -58,7 +58,27 @@ def read_particles(
             f"particles.file: {path} line {k + 2}: center ({x[k, 0]}, {x[k, 1]}) lies outside "
             f"the specimen [0, {W:.4g}] x [0, {height:.4g}]"
         )
-    pairs = cKDTree(x).query_pairs(2 * r.max(), output_type="ndarray")
+    _, first, counts = np.unique(x, axis=0, return_index=True, return_counts=True)
+    if np.any(counts > 1):  # equal centers (a k-d tree cannot split them: checked apart)
+        a = int(first[np.argmax(counts > 1)])
+        b = int(np.flatnonzero(np.all(x == x[a], axis=1))[1])
+        raise RigidintError(
+            f"particles.file: {path}: particles {a} and {b} have the same center; "
+            "every gap must be positive"
+        )
+    tree = cKDTree(x)
+    # nearest neighbours first: coincident or crowded centers are refused before the pair
+    # query, whose size is then bounded by the packing density (no n^2 blow-up on bad input)
+    d_nn, k_nn = tree.query(x, k=2)
+    crowded = d_nn[:, 1] <= r + r[k_nn[:, 1]]
+    if crowded.any():
+        a = int(np.argmax(crowded))
+        a, b = sorted((a, int(k_nn[a, 1])))
+        raise RigidintError(
+            f"particles.file: {path}: particles {a} and {b} overlap or touch; "
+            "every gap must be positive"
+        )
+    pairs = tree.query_pairs(2 * r.max(), output_type="ndarray")
     if len(pairs):
         d = np.linalg.norm(x[pairs[:, 1]] - x[pairs[:, 0]], axis=1)
         bad = d <= r[pairs[:, 0]] + r[pairs[:, 1]]

@@ -217,10 +217,7 @@ def build_specimen(
             val = {FIXED: 1, LOAD: 2, NEG_LOAD: -2}[what]
             clash = mem & (code[:, c] != 0) & (code[:, c] != val)
             if clash.any():
-                raise RigidintError(
-                    f"supports[{k}]: particle {int(np.argmax(clash))} gets two different "
-                    f"conditions on {('ux', 'uy', 'rotation')[c]} (regions overlap)"
-                )
+                raise RigidintError(_clash(supports, k, int(np.argmax(clash)), c, packing, R))
             code[mem, c] = val
         if sup.anchor:
             anchor_region |= mem
@@ -241,6 +238,13 @@ def build_specimen(
         kept &= ~drop
     e = alive & kept[network.i] & kept[network.j]
     bottoms = np.flatnonzero(kept & (anchor_region | is_bottom))
+    if not kept.any() or (is_bottom.any() and not np.any(kept & is_bottom)):
+        what = "every particle" if not kept.any() else "every particle of the supports"
+        raise RigidintError(
+            f"interfaces.beta: pruning removed {what} (a particle needs at least 2 interfaces "
+            f"to carry load; beta = {network.beta:g} gives {int(alive.sum())} interfaces among "
+            f"{n} particles): raise interfaces.beta or make the packing denser"
+        )
     if not np.any(kept & is_bottom):
         raise RigidintError("specimen: no particle lies in a support region: nothing supports it")
     if np.any(kept & anchor_region):
@@ -288,3 +292,20 @@ def build_specimen(
         load_sign=np.sign(flat[np.abs(flat) == 2]).astype(np.float64),
         supports=tuple(supports),
     )
+
+
+def _clash(
+    supports: tuple[Support, ...], k: int, p: int, c: int, packing: Packing, R: np.ndarray
+) -> str:
+    """The message for particle p given two conditions on component c by support k: names
+    interfaces.beta where the influence circles (radius beta r) alone make the regions meet."""
+    comp = ("ux", "uy", "rotation")[c]
+    ones = [s.members(packing, packing.r)[p] for s in supports[: k + 1]]
+    if not (ones[k] and any(ones[:k])):  # with beta = 1 particle p is not in both regions
+        return (
+            f"interfaces.beta: {R[p] / packing.r[p]:g} is too large for this specimen: particle "
+            f"{p}'s influence circle (radius beta r = {R[p]:.4g} in) reaches two supports with "
+            f"different conditions on {comp}; lower interfaces.beta"
+        )
+    where = "supports" if supports != TENSION else "the default supports (bottom, top)"
+    return f"supports[{k}]: particle {p} gets two different conditions on {comp} ({where} overlap)"
