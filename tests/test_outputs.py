@@ -1,0 +1,204 @@
+"""Output folders that survive anything: replaced as a whole, never mixed, kept on a failed write,
+no staging folder left behind, and one line for every refusal."""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import io
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from rigidint.cli import run as cli_run
+from rigidint.cli.main import main
+from rigidint.io import outputs
+from rigidint.io.outputs import MARKER, OutputDir
+
+SCENE = "lattice"  # the quickest packaged scene: these tests are about files, not mechanics
+SHORT = ["--set", "run.max_events=3", "--quiet"]
+
+
+def cli(*argv: str) -> tuple[int, str, str]:
+    """main() in this process: (exit status, stdout, stderr)."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            rc = main(list(argv))
+        except SystemExit as e:  # argparse
+            rc = int(e.code or 0)
+    return rc, out.getvalue(), err.getvalue()
+
+
+def hidden(folder: Path) -> list[str]:
+    """Staging or swap folders (a run's hidden leftovers) in ``folder``."""
+    return [
+        p.name for p in folder.iterdir() if "rigidint-stage" in p.name or "rigidint-old" in p.name
+    ]
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+
+
+def test_a_rerun_replaces_the_folder_as_a_whole(tmp_path):
+    out = tmp_path / "mix"
+    assert cli("run", SCENE, "--out", str(out), *SHORT)[0] == 0
+    assert (out / "events.csv").exists()
+    rc, _, err = cli(
+        "run", SCENE, "--out", str(out), "--set", "output.events=false",
+        "--set", "particles.seed=3", "--set", "run.max_events=5", "--quiet",
+    )  # fmt: skip
+    assert rc == 0, err
+    assert not (out / "events.csv").exists()  # the old events are not left beside the new summary
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["seed"], s["counts"]["events"]) == (3, 5)
+    marker = json.loads((out / MARKER).read_text())
+    assert marker["files"] == ["interfaces.csv", "particles.csv", "summary.json"]
+    assert hidden(tmp_path) == [] and hidden(out) == []
+
+
+def test_a_folder_of_other_files_is_refused_unless_forced(tmp_path):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "thesis.tex").write_text("precious")
+    rc, _, err = cli("run", SCENE, "--out", str(out), *SHORT)
+    assert rc == 2 and err.count("\n") == 1 and "--force" in err and "thesis.tex" in err
+    assert snapshot(out) == {"thesis.tex": b"precious"} and hidden(tmp_path) == []
+    rc, _, err = cli("run", SCENE, "--out", str(out), "--force", *SHORT)
+    assert rc == 0, err
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        [MARKER, "events.csv", "interfaces.csv", "particles.csv", "summary.json"]
+    )
+
+
+@pytest.mark.parametrize("where", ["", " ", "."])
+def test_out_that_names_no_folder_or_the_current_one_is_refused(tmp_path, monkeypatch, where):
+    monkeypatch.chdir(tmp_path)
+    rc, _, err = cli("run", SCENE, "--out", where, *SHORT)
+    assert rc == 2 and err.startswith("rigidint: error: --out:") and err.count("\n") == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    "code,word", [(errno.ENOSPC, "No space left"), (errno.EACCES, "Permission denied")]
+)
+def test_a_failed_write_is_one_line_and_keeps_the_previous_results(
+    tmp_path, monkeypatch, code, word
+):
+    out = tmp_path / "o"
+    assert cli("run", SCENE, "--out", str(out), *SHORT)[0] == 0
+    before = snapshot(out)
+
+    def full(path, events):
+        with open(path, "w") as fh:
+            fh.write("event,w\n")
+        raise OSError(code, os.strerror(code), str(path))
+
+    monkeypatch.setattr(cli_run, "write_events", full)
+    rc, stdout, err = cli(
+        "run", SCENE, "--out", str(out), "--set", "particles.seed=5", *SHORT
+    )
+    assert rc == 2 and err.count("\n") == 1 and word in err and "events.csv" in err, err
+    assert "Traceback" not in err and stdout == ""
+    assert snapshot(out) == before  # intact, byte for byte
+    assert hidden(tmp_path) == []
+
+
+def test_a_commit_across_devices_copies_into_the_target(tmp_path, monkeypatch):
+    """The rename of the staged folder fails as on another device (EXDEV): the files are
+    copied into --out and moved into place there, replacing the old ones."""
+    out = tmp_path / "o"
+    assert cli("run", SCENE, "--out", str(out), *SHORT)[0] == 0
+    real = os.rename
+
+    def exdev(src, dst):
+        if "rigidint-stage" in str(src) or "rigidint-old" in str(dst):
+            raise OSError(errno.EXDEV, os.strerror(errno.EXDEV), str(src))
+        return real(src, dst)
+
+    monkeypatch.setattr(outputs.os, "rename", exdev)
+    rc, _, err = cli(
+        "run", SCENE, "--out", str(out), "--set", "output.particles=false", *SHORT
+    )  # fmt: skip
+    assert rc == 0, err
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        [MARKER, "events.csv", "interfaces.csv", "summary.json"]
+    )
+    assert hidden(tmp_path) == [] and hidden(out) == []
+
+
+def test_a_mount_point_is_staged_inside(tmp_path, monkeypatch):
+    """--out on another device than its parent (a mount point): staged inside it, so the final
+    moves never cross devices; the previous outputs are replaced, the folder itself stays."""
+    out = tmp_path / "mnt"
+    assert cli("run", SCENE, "--out", str(out), *SHORT)[0] == 0
+    real_stat, target = os.stat, str(out)
+
+    class Other:
+        def __init__(self, st):
+            self.st = st
+
+        def __getattr__(self, name):
+            return self.st.st_dev + 1 if name == "st_dev" else getattr(self.st, name)
+
+    def stat(path, *a, **k):
+        st = real_stat(path, *a, **k)
+        return Other(st) if os.fspath(path) == target else st
+
+    monkeypatch.setattr(outputs.os, "stat", stat)
+    inode = real_stat(out).st_ino
+    d = OutputDir(out)
+    assert not d.sibling and d.tmp.parent == out
+    (d.path("a.csv")).write_text("1\n")
+    d.commit()
+    assert real_stat(out).st_ino == inode  # the same folder (a mount point cannot be renamed)
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "a.csv"]
+    assert hidden(tmp_path) == []
+
+
+def _dead_pid() -> int:
+    p = subprocess.Popen([sys.executable, "-c", "pass"])
+    p.wait()
+    return p.pid
+
+
+def test_a_killed_runs_staging_folders_are_removed_next_time(tmp_path):
+    out = tmp_path / "o"
+    assert cli("run", SCENE, "--out", str(out), *SHORT)[0] == 0
+    pid, host = _dead_pid(), outputs._host()
+    beside = tmp_path / f".o.rigidint-stage.{pid}.abcd1234.{host}"
+    inside = out / f".rigidint-stage.{pid}.abcd1234.{host}"
+    alive = tmp_path / f".o.rigidint-stage.{os.getpid()}.abcd1234.{host}"  # a live run's
+    for d in (beside, inside, alive):
+        d.mkdir()
+        (d / "events.csv").write_text("half")
+    assert cli("run", SCENE, "--out", str(out), *SHORT)[0] == 0
+    assert not beside.exists() and not inside.exists() and alive.exists()
+
+
+def test_an_output_moved_aside_by_a_killed_commit_is_put_back(tmp_path):
+    """Killed between 'out -> aside' and 'staged -> out': the next OutputDir puts it back."""
+    out = tmp_path / "o"
+    assert cli("run", SCENE, "--out", str(out), *SHORT)[0] == 0
+    before = snapshot(out)
+    aside = tmp_path / f".o.rigidint-old.{_dead_pid()}.abcd1234.{outputs._host()}"
+    os.rename(out, aside)
+    d = OutputDir(out)
+    assert snapshot(out) == before and not aside.exists()
+    d.discard()
+    assert snapshot(out) == before and hidden(tmp_path) == []
+
+
+def test_report_and_run_share_the_contract(tmp_path):
+    """A report's folder is an output like a run's: a run may replace it as a whole."""
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / MARKER).write_text(json.dumps({"command": "report"}))
+    (out / "fig3a.png").write_bytes(b"png")
+    assert cli("run", SCENE, "--out", str(out), *SHORT)[0] == 0
+    assert not (out / "fig3a.png").exists()
