@@ -20,6 +20,7 @@ from rigidint.studies.sweep import (
     SCATTER_PNG,
     SIZE_EFFECT_PNG,
     Plan,
+    ResultTable,
     local_cluster,
     parse_seeds,
     parse_sets,
@@ -269,3 +270,90 @@ def test_workers_with_another_rigidint_are_refused(cluster, monkeypatch):
     monkeypatch.setattr(runner, "__version__", "9.9")
     with pytest.raises(RigidintError, match="install the same rigidint"):
         sweep.check_workers(client)
+
+
+# -- a table that is not this sweep's, and malformed rows -------------------------------------
+
+
+def test_malformed_rows_are_reported_skipped_and_never_duplicated(cluster, tmp_path, capsys):
+    _, client = cluster
+    p = plan(["run.max_events=3"], "0:4")
+    out = tmp_path / "sw"
+    run_sweep(p, out, client)
+    good = (out / "results.csv").read_bytes()
+    lines = good.split(b"\n")
+    header = lines[0].decode().split(",")
+    at = {c: header.index(c) for c in ("seed", "P_peak")}
+    bad = [lines[0]]
+    for line in lines[1:5]:
+        cells = line.split(b",")
+        if cells[at["seed"]] == b"1":
+            cells[at["P_peak"]] = b"abc"  # an ok row whose peak is not a number
+        if cells[at["seed"]] == b"2":
+            cells[at["seed"]] = b"2.0"  # not how the sweep writes seed 2
+        bad.append(b",".join(cells))
+    bad.insert(3, b"\xff\xfe not UTF-8 \xe9")
+    (out / "results.csv").write_bytes(b"\n".join(bad) + b"\n")
+
+    argv = ["sweep", str(SCENE), "--seeds", "0:4", "--set", "run.max_events=3", "--quiet"]
+    rc = cli_main([*argv, "--scheduler", client.scheduler.address, "--out", str(out)])
+    assert rc == 0
+    captured = capsys.readouterr()
+    reports = [line for line in captured.err.splitlines() if "skipped" in line]
+    assert len(reports) == 3 and "Traceback" not in captured.err
+    assert any("P_peak 'abc' is not a number" in line for line in reports)
+    assert any("seed '2.0'" in line for line in reports)
+    assert any("not UTF-8" in line for line in reports)
+    assert "2 computed, 2 already" in captured.out  # seeds 1 and 2 again, 0 and 3 kept
+    rows = rows_of(out)
+    assert [r["seed"] for r in rows] == ["0", "1", "2", "3"]  # one row per seed
+    before = list(csv.DictReader(good.decode().splitlines()))
+    for a, b in zip(before, rows, strict=True):  # the same realizations, the same numbers
+        assert {k: v for k, v in a.items() if k != "time_s"} == {
+            k: v for k, v in b.items() if k != "time_s"
+        }
+    rejected = (out / "results.rejected.txt").read_bytes().splitlines()
+    assert len(rejected) == 3 and b"abc" in rejected[0]
+    # the summary comes from the valid rows: n = 4, all of them ok
+    assert "all: n = 4, peak load P" in captured.out
+
+
+def test_a_table_that_is_not_this_sweeps_is_refused_before_any_work(tmp_path, capsys):
+    """Refused from the table alone, before a cluster starts: a folder in its place, a table of
+    another scene (even with sweep.json deleted), a file that is not a table."""
+    p = plan(["run.max_events=3"], "0:2")
+    out = tmp_path / "sw"
+    out.mkdir()
+    t = ResultTable(out, p)
+    for seed in (0, 1):
+        t.append({"run.max_events": 3, "seed": seed, "status": "error", "error": "x",
+                  "scene_hash": t.scene_hash})  # fmt: skip
+    t.compact()
+    argv = ["sweep", str(SCENE), "--seeds", "0:2", "--out", str(out), "--quiet"]
+    other = [*argv, "--set", "run.max_events=3", "--set", "interfaces.beta=1.4"]
+    assert cli_main(other) == 2  # another --set: other columns
+    beta14 = tmp_path / "beta14.toml"
+    beta14.write_text(SCENE.read_text().replace("beta = 1.2", "beta = 1.4"))
+    assert not (out / "sweep.json").exists()  # as if deleted: only the rows' hash can tell
+    assert cli_main(["sweep", str(beta14), *argv[2:], "--set", "run.max_events=3"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 2 and "holds 2 rows of another scene" in err, err
+    assert not (out / "sweep.json").exists()  # nothing written
+
+    (out / "results.csv").unlink()
+    (out / "results.csv").mkdir()
+    assert cli_main([*argv, "--set", "run.max_events=3"]) == 2
+    assert "is a directory, not a results table" in capsys.readouterr().err
+    (out / "results.csv").rmdir()
+    (out / "results.csv").write_bytes(b"\xff\xfe\x00garbage")
+    assert cli_main([*argv, "--set", "run.max_events=3"]) == 2
+    assert "not a results table" in capsys.readouterr().err
+    assert cli_main(["sweep", str(SCENE), "--seeds", "0:2", "--out", "", "--quiet"]) == 2
+    assert "--out: must name a folder" in capsys.readouterr().err
+
+
+def test_the_seed_grammar_is_one_for_sweep_and_report():
+    from rigidint.studies import report, seeds
+
+    assert report.parse_seeds is seeds.parse_seeds
+    assert report.parse_seeds("0:100:10") == list(range(0, 100, 10))
