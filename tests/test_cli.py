@@ -134,7 +134,7 @@ def test_bad_input_one_clear_line(tmp_path, extra, name):
     assert len(lines) == 1 and name in lines[0], res.stderr
     assert "Traceback" not in res.stderr
     assert not out.exists()
-    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out")]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 
 def test_bad_particle_files(tmp_path):
@@ -164,3 +164,95 @@ def test_bad_scene_files(tmp_path):
         f.write_text(text)
         res = rigidint("run", str(f), "--out", str(tmp_path / "o"))
         assert res.returncode == 2 and name in res.stderr and "Traceback" not in res.stderr
+
+
+# -- input read as an unattended server would want it (in this process: fast) ----------------
+
+
+def cli(argv, capsys):
+    from rigidint.cli.main import main
+
+    rc = main(argv)
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_a_csv_with_a_bom_reads_as_without(tmp_path, capsys):
+    p = pack(Gradation(), None, 16.0, 7)
+    plain, bom = tmp_path / "plain.csv", tmp_path / "bom.csv"
+    write_csv(plain, p)
+    bom.write_bytes(b"\xef\xbb\xbf" + plain.read_bytes())
+    for f in (plain, bom):
+        argv = ["run", PAPER, "--particles", str(f), "--set", "run.max_events=10", "--quiet"]
+        assert cli([*argv, "--out", str(tmp_path / f.stem)], capsys)[0] == 0
+    assert (tmp_path / "plain" / "events.csv").read_bytes() == (
+        tmp_path / "bom" / "events.csv"
+    ).read_bytes()
+
+
+def test_a_scene_over_1_mb_is_refused(tmp_path, capsys):
+    f = tmp_path / "big.toml"
+    f.write_text(Path(PAPER).read_text() + "#" * 1_000_000 + "\n")
+    rc, _, err = cli(["run", str(f), "--out", str(tmp_path / "o")], capsys)
+    assert rc == 2 and "at most 1,000,000" in err and err.count("\n") == 1
+
+
+def test_a_csv_over_the_row_limit_needs_force(tmp_path, capsys, monkeypatch):
+    from rigidint.cli import args
+
+    monkeypatch.setattr(args, "MAX_ROWS", 100)  # the paper's 264 discs are then too many
+    f = tmp_path / "p.csv"
+    write_csv(f, pack(Gradation(), None, 16.0, 7))
+    argv = ["run", PAPER, "--particles", str(f), "--set", "run.max_events=2", "--quiet"]
+    rc, _, err = cli([*argv, "--out", str(tmp_path / "o")], capsys)
+    assert rc == 2 and "more than 100 rows; --force reads it anyway" in err
+    assert not (tmp_path / "o").exists()
+    assert cli([*argv, "--out", str(tmp_path / "o"), "--force"], capsys)[0] == 0
+
+
+@pytest.mark.parametrize(
+    "argv,message",
+    [
+        (["--set", "interfaces.beta=1.0001"], "pruning removed every particle"),
+        (["--set", "interfaces.beta=16"], "influence circle"),
+    ],
+)
+def test_a_network_that_cannot_carry_load_names_beta(tmp_path, capsys, argv, message):
+    rc, _, err = cli(["run", PAPER, *argv, "--out", str(tmp_path / "o")], capsys)
+    assert rc == 2 and err.startswith("rigidint: error: interfaces.beta: ") and message in err
+    assert err.count("\n") == 1 and not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    "rows",
+    [
+        ["1,1,0.45", "1,3,0.45"],  # two discs
+        [f"1,{y},0.45" for y in range(1, 10)],  # a single vertical chain
+    ],
+)
+def test_everything_pruned_says_so(tmp_path, capsys, rows):
+    f = tmp_path / "p.csv"
+    f.write_text("x,y,r\n" + "\n".join(rows) + "\n")
+    argv = ["run", PAPER, "--particles", str(f), "--set", "notch.depth=0"]
+    rc, _, err = cli([*argv, "--set", "specimen.height=10", "--out", str(tmp_path / "o")], capsys)
+    assert rc == 2 and "pruning removed every particle" in err, err
+    assert "no particle lies in a support region" not in err
+
+
+def test_warnings_of_a_successful_run_are_one_line(tmp_path, capsys, monkeypatch):
+    import warnings
+
+    from rigidint.cli import run as cli_run
+
+    real = cli_run.write_events
+
+    def noisy(path, events):
+        warnings.warn("overflow encountered in scalar power", RuntimeWarning, stacklevel=1)
+        warnings.warn("invalid value", RuntimeWarning, stacklevel=1)
+        real(path, events)
+
+    monkeypatch.setattr(cli_run, "write_events", noisy)
+    argv = ["run", "lattice", "--set", "run.max_events=2", "--quiet"]
+    rc, _, err = cli([*argv, "--out", str(tmp_path / "o")], capsys)
+    assert rc == 0
+    assert err == "rigidint: warning: overflow encountered in scalar power (and 1 more)\n"

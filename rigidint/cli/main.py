@@ -61,6 +61,10 @@ def main(argv: list[str] | None = None) -> int:
         except RigidintError as e:
             print(f"rigidint: error: {_one_line(str(e))}", file=sys.stderr)
             return 2
+        except OSError as e:  # a file the command writes as it goes (a sweep's table): full disk
+            where = f"{e.filename}: " if e.filename else ""
+            print(f"rigidint: error: {where}{e.strerror or e}", file=sys.stderr)
+            return 2
         except RecursionError:
             print("rigidint: error: input nested too deep", file=sys.stderr)
             return 2

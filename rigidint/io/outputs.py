@@ -188,7 +188,10 @@ class OutputDir:
             not exists or os.stat(parent).st_dev == os.stat(self.target).st_dev
         )
         if not sibling and not (exists and os.access(self.target, os.W_OK | os.X_OK)):
-            raise RigidintError(f"--out: cannot write in {parent if not exists else out}")
+            raise RigidintError(
+                f"--out: cannot write in {parent if not exists else out} (no permission, or a "
+                "read-only file system)"
+            )
         #: True: stage next to out and swap folders; False: stage inside out (a mount point)
         self.sibling = sibling
         base = parent if sibling else self.target
