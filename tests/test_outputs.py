@@ -100,9 +100,7 @@ def test_a_failed_write_is_one_line_and_keeps_the_previous_results(
         raise OSError(code, os.strerror(code), str(path))
 
     monkeypatch.setattr(cli_run, "write_events", full)
-    rc, stdout, err = cli(
-        "run", SCENE, "--out", str(out), "--set", "particles.seed=5", *SHORT
-    )
+    rc, stdout, err = cli("run", SCENE, "--out", str(out), "--set", "particles.seed=5", *SHORT)
     assert rc == 2 and err.count("\n") == 1 and word in err and "events.csv" in err, err
     assert "Traceback" not in err and stdout == ""
     assert snapshot(out) == before  # intact, byte for byte

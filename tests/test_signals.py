@@ -6,9 +6,6 @@ from __future__ import annotations
 import csv
 import json
 import os
-import pty
-import re
-import select
 import signal
 import subprocess
 import sys
@@ -28,42 +25,42 @@ LONG = [
 ]  # fmt: skip
 
 
+#: `rigidint run` as a real process, with one line on stdout per event (so that the test knows
+#: the run loop is going) through the event bar's update, which the run calls after each event
+DRIVER = """
+import sys
+from rigidint.cli import progress
+from rigidint.cli.main import main
+
+def update(self, ev=None):
+    print("event", flush=True)
+
+progress.EventBar.update = update
+sys.exit(main(sys.argv[1:]))
+"""
+
+
 def run_until_events(out, sig: int, at_least: int = 5) -> tuple[int, str]:
-    """Start `rigidint run` with stderr on a terminal (so that it shows its progress), send
-    ``sig`` once the progress line shows ``at_least`` events; (exit status, stderr)."""
-    master, slave = pty.openpty()
+    """Start `rigidint run`, send ``sig`` once ``at_least`` events are done; (status, stderr)."""
     proc = subprocess.Popen(
-        [sys.executable, "-m", "rigidint", "run", *LONG, "--out", str(out)],
+        [sys.executable, "-c", DRIVER, "run", *LONG, "--out", str(out), "--quiet"],
         stdout=subprocess.PIPE,
-        stderr=slave,
+        stderr=subprocess.PIPE,
         text=True,
     )
-    os.close(slave)
-    seen, sent, deadline = b"", False, time.monotonic() + 120
     try:
-        while time.monotonic() < deadline:
-            ready, _, _ = select.select([master], [], [], 0.5)
-            if ready:
-                try:
-                    chunk = os.read(master, 4096)
-                except OSError:  # the process closed the terminal: it has ended
-                    break
-                if not chunk:
-                    break
-                seen += chunk
-            counts = [int(n) for n in re.findall(rb"(\d+) events", seen)]
-            if not sent and counts and max(counts) >= at_least:
+        seen = 0
+        for line in proc.stdout:
+            seen += line == "event\n"
+            if seen == at_least:
                 proc.send_signal(sig)
-                sent = True
-            if proc.poll() is not None and not ready:
                 break
-        assert sent, seen.decode(errors="replace")
-        rc = proc.wait(60)
+        _, err = proc.communicate(timeout=60)  # reads the rest, so no pipe fills up
+        assert seen == at_least, err
+        return proc.returncode, err
     finally:
         if proc.poll() is None:
             proc.kill()
-        os.close(master)
-    return rc, seen.decode(errors="replace")
 
 
 @pytest.mark.parametrize(

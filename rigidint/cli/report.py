@@ -7,12 +7,12 @@ import time
 
 from ..errors import RigidintError
 from ..io.outputs import OutputDir
-from ..studies.fpz import seed_study
-from ..studies.report import FIG_DPI, SEED_FRACTIONS, _f, run, write_report
+from ..studies.fpz import FRACTIONS, seed_study
+from ..studies.report import FIG_DPI, run, write_report
+from ..studies.report.markdown import _f
 from ..studies.seeds import parse_seeds
 from . import signals
 from .args import load, scene_args
-from .run import force_arg
 
 
 def add_parser(sub) -> None:
@@ -25,7 +25,7 @@ def add_parser(sub) -> None:
         help="also measure the process-zone width over seeds A..B-1 (or a comma list)",
     )
     p.add_argument("--dpi", type=int, default=FIG_DPI, help=f"PNG resolution (default {FIG_DPI})")
-    force_arg(p)
+    p.add_argument("--force", action="store_true", help="replace an --out that holds other files")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -44,7 +44,7 @@ def main(args: argparse.Namespace) -> int:
         out = OutputDir(args.out, force=args.force, command="report")
     try:
         res = run(scene)
-        study = seed_study(scene, seeds, SEED_FRACTIONS) if seeds else None
+        study = seed_study(scene, seeds, FRACTIONS) if seeds else None
         num = write_report(res, out, study, args.dpi)
         with signals.deferred():
             out.commit()

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import sys
-import time
 
 from ..api import Simulation
 from ..errors import RigidintError
 from ..io.outputs import OutputDir, write_events, write_interfaces, write_json, write_particles
+from ..solve.guard import check_resources
 from ..solve.names import ENGINES
+from . import progress as bars
 from . import signals
 from .args import load, scene_args
 
@@ -27,39 +27,12 @@ def force_arg(p) -> None:
     p.add_argument(
         "--force",
         action="store_true",
-        help="replace an --out that holds other files, and read a particle CSV of any length",
+        help="run even where the estimated memory is too much, replace an --out that holds "
+        "other files, and read a particle CSV of any length",
     )
 
 
-class Progress:
-    """A one-line progress display on a terminal (nothing when output is not a terminal)."""
-
-    def __init__(self, sim: Simulation, enabled: bool):
-        self.sim = sim
-        self.enabled = enabled and sys.stderr.isatty()
-        self.last = 0.0
-
-    def update(self, _event=None, force: bool = False) -> None:
-        now = time.perf_counter()
-        if not self.enabled or (not force and now - self.last < 0.2):
-            return
-        self.last = now
-        hist = self.sim.events
-        ev = hist[-1] if hist else None
-        text = f"  {len(hist)} events" + (
-            f", w = {ev.w:.4g} in, P = {ev.P_after:.4g} lbf, peak {self.sim.peak[0]:.4g} lbf"
-            if ev
-            else ""
-        )
-        print("\r" + text.ljust(78), end="", file=sys.stderr, flush=True)
-
-    def close(self) -> None:
-        if self.enabled:
-            self.update(force=True)
-            print(file=sys.stderr)
-
-
-def run_to_end(sim: Simulation, progress: Progress | None = None) -> bool:
+def run_to_end(sim: Simulation, progress: bars.EventBar | None = None) -> bool:
     """Run ``sim`` to its stop rule; True if a signal (SIGINT, SIGTERM, SIGHUP) interrupted it
     (the events so far stay)."""
     try:
@@ -95,11 +68,14 @@ def write_outputs(out: OutputDir, sim: Simulation, interrupted: bool) -> None:
 
 def main(args: argparse.Namespace) -> int:
     scene = load(args)
+    check_resources(scene, force=args.force)
     with signals.deferred():  # a signal here leaves no staging folder behind
         out = OutputDir(args.out, force=args.force)
     try:
-        sim = Simulation(scene, engine=args.engine)
-        interrupted = run_to_end(sim, Progress(sim, not args.quiet)) or signals.received()
+        on = bars.enabled(args.quiet)
+        with bars.stage("building and factorizing", on):
+            sim = Simulation(scene, engine=args.engine)
+        interrupted = run_to_end(sim, bars.EventBar(sim, on)) or signals.received()
         with signals.deferred(raise_after=False):  # the write is never cut in half
             write_outputs(out, sim, interrupted)
             out.commit()
