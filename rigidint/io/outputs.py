@@ -247,8 +247,12 @@ class OutputDir:
 
     def _commit(self) -> None:
         files = sorted(f.name for f in self.tmp.iterdir())
-        marker = {"written_by": f"rigidint {__version__}", "command": self.command}
-        marker |= {"time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "files": files}
+        marker: dict[str, Any] = {
+            "written_by": f"rigidint {__version__}",
+            "command": self.command,
+            "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "files": files,
+        }
         with open(self.tmp / MARKER, "w", encoding="utf-8") as fh:
             json.dump(marker, fh, indent=2)
             fh.write("\n")

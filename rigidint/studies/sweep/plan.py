@@ -73,7 +73,7 @@ class Plan:
 
     def tasks(self) -> list[tuple[Params, int]]:
         """The product of the axes (outer, in order) and the seeds (inner)."""
-        out = []
+        out: list[tuple[Params, int]] = []
         for combo in itertools.product(*(ax.steps for ax in self.axes)):
             values = [v for step in combo for v in step]
             params = dict(zip(self.names, values, strict=True))
@@ -95,7 +95,9 @@ def row_key(row: dict[str, str], plan: Plan) -> Key:
 
 def split_values(text: str) -> list[str]:
     """Split a comma list, but not inside [..], {..} or quotes: ``[0.02, 0.1],[0.03, 0.1]``."""
-    parts, depth, quote, cur = [], 0, "", []
+    parts: list[str] = []
+    cur: list[str] = []
+    depth, quote = 0, ""
     for ch in text:
         if quote:
             quote = "" if ch == quote else quote
