@@ -96,3 +96,32 @@ def test_a_signal_before_the_first_event_writes_nothing(tmp_path, monkeypatch, c
     assert capsys.readouterr().err == "rigidint: interrupted\n"
     assert list(tmp_path.iterdir()) == []
     assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL  # handlers restored
+
+
+def test_sigterm_stops_a_sweep_and_keeps_what_finished(tmp_path):
+    """A real `rigidint sweep` on a local cluster: SIGTERM after two finished tasks keeps their
+    rows, closes the cluster and exits 143; the same command resumes."""
+    out = tmp_path / "sw"
+    argv = ["sweep", "paper1987", "--seeds", "0:40", "--set", "run.max_events=30"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "rigidint", *argv, "--workers", "1", "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        done = 0
+        for line in proc.stderr:  # one line per finished task: "[ 1/40] seed=0: peak ..."
+            done += line.startswith("[")
+            if done == 2:
+                proc.send_signal(signal.SIGTERM)
+                break
+        stdout, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 143, err
+    assert "interrupted: run the same command to resume" in stdout
+    rows = list(csv.DictReader(open(out / "results.csv")))
+    assert 2 <= len(rows) < 40 and {r["status"] for r in rows} == {"ok"}
+    assert "Traceback" not in err

@@ -25,6 +25,7 @@ from ..studies.sweep import (
     run_sweep,
     statistics,
 )
+from . import signals
 from .args import scene_args
 
 
@@ -127,7 +128,7 @@ def main(args: argparse.Namespace) -> int:
     for f in plots:
         print(f"  plot: {f}")
     if outcome.interrupted:
-        return 130
+        return signals.status()
     return 1 if outcome.errors else 0
 
 

@@ -100,15 +100,17 @@ def run_sweep(
 def local_cluster(workers: int | None = None) -> Any:
     """A ``LocalCluster``: one single-threaded worker process per core, BLAS single-threaded.
 
-    The worker processes ignore SIGINT, so that Ctrl-C reaches only this process, which then
-    saves what has finished before it closes the cluster.
+    The worker processes ignore SIGINT and SIGHUP (which a terminal sends to the whole process
+    group), so that Ctrl-C or a closed terminal reaches only this process, which then saves what
+    has finished before it closes the cluster.
     """
     from distributed import LocalCluster
 
     n = workers or len(os.sched_getaffinity(0))
     env = {k: "1" for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
     main = threading.current_thread() is threading.main_thread()
-    old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    quiet = (signal.SIGINT, signal.SIGHUP)
+    old = {s: signal.signal(s, signal.SIG_IGN) for s in quiet} if main else {}
     try:
         return LocalCluster(
             n_workers=n,
@@ -119,8 +121,8 @@ def local_cluster(workers: int | None = None) -> Any:
             env=env,
         )
     finally:
-        if main:
-            signal.signal(signal.SIGINT, old)
+        for s, handler in old.items():
+            signal.signal(s, handler)
 
 
 def check_workers(client: Any) -> None:

@@ -316,6 +316,19 @@ def write_manifest(out: Path, plan: Plan) -> None:
     os.replace(tmp, out / MANIFEST)
 
 
+def _clean_stale(out: Path) -> None:
+    """Remove the half-written rewrites (``.results.csv.<pid>.tmp``) of runs that were killed."""
+    for f in out.glob(".*.tmp"):
+        pid = f.name.rsplit(".", 2)[-2]
+        if f.name.startswith((f".{RESULTS}.", f".{MANIFEST}.")) and pid.isdigit():
+            try:
+                os.kill(int(pid), 0)
+            except ProcessLookupError:
+                f.unlink(missing_ok=True)
+            except (PermissionError, OverflowError):
+                pass
+
+
 def open_table(out: str | Path, plan: Plan) -> ResultTable:
     """Check ``out`` for this plan before any work: the manifest, then every row of the table;
     then create ``out`` and its manifest where they are missing."""
@@ -324,6 +337,8 @@ def open_table(out: str | Path, plan: Plan) -> ResultTable:
         raise RigidintError("--out: must name a folder, got an empty string")
     if os.path.lexists(out) and not out.is_dir():
         raise RigidintError(f"--out: {out} exists and is not a directory")
+    if out.is_dir():
+        _clean_stale(out)
     had_manifest = out.is_dir() and check_manifest(out, plan)
     table = ResultTable(out, plan) if out.is_dir() else None
     try:
