@@ -156,9 +156,10 @@ def check_out(out: str | Path) -> Path:
     if os.path.lexists(target) and target.is_symlink():
         target = target.resolve()
     cwd = Path.cwd().resolve()
-    if target == cwd or target in cwd.parents:
+    if target == cwd or target in cwd.parents or target == Path.home().resolve():
         raise RigidintError(
-            f"--out: {text} is the current folder or one above it; name a folder for the outputs"
+            f"--out: {text} is the current folder, one above it, or the home folder; name a "
+            "folder for the outputs"
         )
     return target
 
