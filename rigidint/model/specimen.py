@@ -108,7 +108,8 @@ class Support:
             return x - R < 0
         if reg == "right":
             return x + R > packing.width
-        x0, y0, x1, y1 = reg  # type: ignore[misc]
+        assert not isinstance(reg, str)
+        x0, y0, x1, y1 = reg
         return (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
 
 
@@ -121,7 +122,9 @@ class Specimen:
     """Everything the engine needs, over the interfaces that exist (after notch and pruning).
 
     Interface ids 0..m-1 index the arrays below (lexicographic (i, j) order over existing ones);
-    ``network_id`` maps them back to the Network. Particle ids stay those of the Packing.
+    ``network_id`` maps them back to the Network. Particle ids stay those of the Packing; with
+    ``boundary = "interfaces"`` ``packing`` and ``network`` are the input ones with the boundary
+    interfaces' center points (radius 0, ids from ``n_discs`` on) and those interfaces added.
     """
 
     packing: Packing
@@ -364,11 +367,11 @@ def build_specimen(
     if on_edge:
         strength = np.where(point[network.j[nid]], boundary_strength * strength, strength)
     if bonded_layer > 0:
-        c = network.c[nid]
+        centers = network.c[nid]
         near = np.zeros(len(nid), bool)
         for sup in supports:
             if sup.acts:
-                near |= sup.distance(c, W, H) < bonded_layer
+                near |= sup.distance(centers, W, H) < bonded_layer
         strength = np.where(near, np.inf, strength)
     return Specimen(
         packing=packing,
