@@ -49,6 +49,7 @@ def test_a_rerun_replaces_the_folder_as_a_whole(tmp_path):
     out = tmp_path / "mix"
     assert cli("run", SCENE, "--out", str(out), *SHORT)[0] == 0
     assert (out / "events.csv").exists()
+    os.chmod(out, 0o2775)  # a shared folder: its permissions survive the replacement
     rc, _, err = cli(
         "run", SCENE, "--out", str(out), "--set", "output.events=false",
         "--set", "particles.seed=3", "--set", "run.max_events=5", "--quiet",
@@ -59,6 +60,7 @@ def test_a_rerun_replaces_the_folder_as_a_whole(tmp_path):
     assert (s["seed"], s["counts"]["events"]) == (3, 5)
     marker = json.loads((out / MARKER).read_text())
     assert marker["files"] == ["interfaces.csv", "particles.csv", "summary.json"]
+    assert os.stat(out).st_mode & 0o7777 == 0o2775
     assert hidden(tmp_path) == [] and hidden(out) == []
 
 

@@ -280,6 +280,7 @@ class OutputDir:
         if not os.path.lexists(self.target):
             os.rename(self.tmp, self.target)
         else:
+            os.chmod(self.tmp, os.stat(self.target).st_mode & 0o7777)  # keep out's permissions
             old = parent / f".{self.target.name}.{_name(_OLD)}"
             os.rename(self.target, old)
             try:
