@@ -357,3 +357,7 @@ def test_the_seed_grammar_is_one_for_sweep_and_report():
 
     assert report.parse_seeds is seeds.parse_seeds
     assert report.parse_seeds("0:100:10") == list(range(0, 100, 10))
+    for bad, what in [("0:10000000000", "more than 1,000,000 seeds"), ("0:5:0", "not a seed"),
+                      ("3:", "not a seed"), ("-2:2", "must be >= 0")]:  # fmt: skip
+        with pytest.raises(RigidintError, match=what):
+            seeds.parse_seeds(bad)

@@ -17,21 +17,18 @@ def parse_seeds(text: str, option: str = "--seeds") -> list[int]:
     for part in str(text).split(","):
         part = part.strip()
         try:
-            if ":" in part:
-                bounds = [int(b) for b in part.split(":")]
-                if len(bounds) not in (2, 3) or (len(bounds) == 3 and bounds[2] == 0):
-                    raise ValueError
-                span = range(*bounds)
-                if len(seeds) + len(span) > MAX_SEEDS:
-                    raise RigidintError(f"{option}: {text!r} names more than {MAX_SEEDS:,} seeds")
-                seeds.extend(span)
-            else:
-                seeds.append(int(part))
+            bounds = [int(b) for b in part.split(":")]
         except ValueError:
+            bounds = []
+        if not 1 <= len(bounds) <= 3 or (len(bounds) == 3 and bounds[2] == 0):
             raise RigidintError(
                 f"{option}: {text!r} is not a seed list; use start:stop (e.g. 0:100, stop "
                 "excluded), start:stop:step, or integers separated by commas"
-            ) from None
+            )
+        span = range(*bounds) if len(bounds) > 1 else bounds
+        if len(seeds) + len(span) > MAX_SEEDS:
+            raise RigidintError(f"{option}: {text!r} names more than {MAX_SEEDS:,} seeds")
+        seeds.extend(span)
     if not seeds:
         raise RigidintError(f"{option}: {text!r} gives no seeds (stop is excluded: 0:100 is 0..99)")
     if min(seeds) < 0:
