@@ -350,6 +350,9 @@ def test_a_table_that_is_not_this_sweeps_is_refused_before_any_work(tmp_path, ca
     assert "not a results table" in capsys.readouterr().err
     assert cli_main(["sweep", str(SCENE), "--seeds", "0:2", "--out", "", "--quiet"]) == 2
     assert "--out: must name a folder" in capsys.readouterr().err
+    zero = ["sweep", str(SCENE), "--seeds", "0", "--particles", "/dev/zero", "--out", str(out)]
+    assert cli_main(zero) == 2  # checked at the boundary, not by every realization
+    assert "/dev/zero is a character device" in capsys.readouterr().err
 
 
 def test_the_seed_grammar_is_one_for_sweep_and_report():

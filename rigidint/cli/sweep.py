@@ -26,7 +26,7 @@ from ..studies.sweep import (
     statistics,
 )
 from . import signals
-from .args import scene_args
+from .args import check_particle_file, scene_args
 
 
 def add_parser(sub: Any) -> None:
@@ -66,6 +66,7 @@ def make_plan(args: argparse.Namespace) -> Plan:
     plan = Plan(
         load_scene(args.scene, base), parse_sets(args.overrides), tuple(parse_seeds(args.seeds))
     )
+    check_particle_file(plan.scene)  # a regular UTF-8 CSV within the row limit, before any work
     if plan.scene["particles"]["file"] and len(plan.seeds) > 1:
         raise RigidintError(
             f"--seeds: the particles come from a file ({plan.scene['particles']['file']}), so "
