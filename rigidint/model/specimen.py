@@ -302,12 +302,7 @@ def build_specimen(
             val = {FIXED: 1, LOAD: 2, NEG_LOAD: -2}[what]
             clash = mem & (code[:, c] != 0) & (code[:, c] != val)
             if clash.any():
-                p = int(np.argmax(clash))
-                raise RigidintError(
-                    f"supports[{k}]: particle {p} gets two different conditions on "
-                    f"{('ux', 'uy', 'rotation')[c]} (regions overlap, or the particle reaches "
-                    "two edges: the specimen is too small for its particles)"
-                )
+                raise RigidintError(_clash(supports, k, int(np.argmax(clash)), c, discs, R))
             code[mem, c] = val
         if sup.anchor:
             anchor_region |= mem
@@ -338,6 +333,14 @@ def build_specimen(
     kept &= ~point | has
     e = alive & kept[network.i] & kept[network.j]
     bottoms = np.flatnonzero(kept & (anchor_region | is_bottom))
+    if not kept.any() or (is_bottom.any() and not np.any(kept & is_bottom)):
+        what = "every particle" if not kept.any() else "every particle of the supports"
+        raise RigidintError(
+            f"interfaces.beta: pruning removed {what} (a particle needs at least 2 interfaces "
+            f"to carry load; beta = {network.beta:g} gives {int((alive & disc_pair).sum())} "
+            f"interfaces among {n_discs} particles): raise interfaces.beta or make the packing "
+            "denser"
+        )
     if not np.any(kept & is_bottom):
         raise RigidintError("specimen: no particle lies in a support region: nothing supports it")
     if np.any(kept & anchor_region):
@@ -391,4 +394,24 @@ def build_specimen(
         supports=tuple(supports),
         boundary=boundary,
         n_discs=n_discs if on_edge else -1,
+    )
+
+
+def _clash(
+    supports: tuple[Support, ...], k: int, p: int, c: int, discs: Packing, R: np.ndarray
+) -> str:
+    """The message for particle p given two conditions on component c by support k: names
+    interfaces.beta where the influence circles (radius beta r) alone make the regions meet."""
+    comp = ("ux", "uy", "rotation")[c]
+    if p < discs.n:
+        ones = [s.members(discs, discs.r)[p] for s in supports[: k + 1]]
+        if not (ones[k] and any(ones[:k])):  # with beta = 1 particle p is not in both regions
+            return (
+                f"interfaces.beta: {R[p] / discs.r[p]:g} is too large for this specimen: "
+                f"particle {p}'s influence circle (radius beta r = {R[p]:.4g} in) reaches two "
+                f"supports with different conditions on {comp}; lower interfaces.beta"
+            )
+    return (
+        f"supports[{k}]: particle {p} gets two different conditions on {comp} (regions overlap, "
+        "or the particle reaches two edges: the specimen is too small for its particles)"
     )
