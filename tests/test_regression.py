@@ -15,6 +15,11 @@ import pytest
 import rigidint
 
 REL = 1e-9
+#: looser pins, with why: with closure and friction the contact iteration of compression_platens
+#: takes a different number of solves on each engine (its opening is not unique where part of the
+#: specimen is a mechanism); the events and loads agree to 1e-13, but W_f, which counts every
+#: stiffness drop of the iteration, differs by about 4e-6 between engines
+LOOSE = {("compression_platens", "W_f"): 1e-4}
 
 PINS = {
     "beta_dense": dict(
@@ -210,7 +215,8 @@ def test_gallery_scene_at_seed_0_matches_its_pinned_values(name):
     got, want = _measure(name, overrides), PINS[name]
     for key, value in want.items():
         if isinstance(value, float):
-            assert math.isclose(got[key], value, rel_tol=REL), (key, got[key], value)
+            rel = LOOSE.get((name, key), REL)
+            assert math.isclose(got[key], value, rel_tol=rel), (key, got[key], value)
         else:
             assert got[key] == value, (key, got[key], value)
 
