@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import RigidintError
+from .io.files import MAX_SCENE_BYTES, read_text
 from .solve.names import ENGINES
 
 _NUM = (int, float)
@@ -29,7 +30,18 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], Any]]] = {
         "bonded_layer": (_NUM, 0.0),
     },
     "material": {"E": (_NUM, 2.84e6), "G": (_NUM, 1.42e6), "ft": (_NUM, 355.0)},
-    "interfaces": {"beta": (_NUM, 1.2)},
+    "interfaces": {
+        "beta": (_NUM, 1.2),
+        # the interface law (solve/laws.py, docs/mechanics.md); the defaults are the paper's
+        "softening": ((str,), "brittle"),
+        "G_F": (_NUM, 0.005),  # lbf/in per unit interface area
+        "teeth": ((int,), 10),
+        "shear": ((str,), "elastic"),
+        "cohesion": (_NUM, 710.0),  # psi (2 f_t)
+        "friction": (_NUM, 0.5),  # tan(phi)
+        "cracked_shear": ((str,), "keep"),
+        "closure": ((bool,), False),
+    },
     "notch": {
         "depth": (_NUM, 0.0),
         "y": ((*_NUM, str), "auto"),
@@ -148,14 +160,14 @@ def load_scene(path: str | Path, overrides: list[str] | None = None) -> Scene:
     """Read and validate a scene (a file, or a packaged scene's name); ``overrides`` are
     'table.key=value' strings (TOML values)."""
     p = scene_file(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as e:
-        raise RigidintError(f"scene: cannot read {path}: {e.strerror or e}") from None
+    text = read_text(p, "scene", MAX_SCENE_BYTES)
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise RigidintError(f"scene: {path} is not valid TOML: {e}") from None
+    except RecursionError:
+        raise RigidintError(f"scene: {path} nests arrays or tables too deep") from None
+    _check_depth("scene", raw)
     top = {k: raw.pop(k) for k in list(raw) if k in TOP_LEVEL}
     for k, v in top.items():
         if not isinstance(v, str):
@@ -181,9 +193,36 @@ def load_scene(path: str | Path, overrides: list[str] | None = None) -> Scene:
 def parse_value(text: str) -> Any:
     """A --set value: a TOML value if it parses as one, else a bare string."""
     try:
-        return tomllib.loads(f"v = {text}")["v"]
+        value = tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text
+    except RecursionError:
+        raise RigidintError(f"--set: {_short(text)} nests arrays too deep") from None
+    _check_depth("--set", value)
+    return value
+
+
+#: how deep values may nest: a scene is tables of values, lists of numbers and [[supports]] with
+#: a box region (depth 4); anything deeper is a mistake
+MAX_DEPTH = 6
+
+
+def _check_depth(where: str, value: Any, depth: int = 0, path: str = "") -> None:
+    """Refuse values nested deeper than MAX_DEPTH, naming the key (iteratively bounded)."""
+    if depth > MAX_DEPTH:
+        raise RigidintError(
+            f"{where}: {path or 'a value'} nests arrays or tables deeper than {MAX_DEPTH} levels"
+        )
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _check_depth(where, v, depth + 1, f"{path}.{k}" if path else str(k))
+    elif isinstance(value, list):
+        for v in value:
+            _check_depth(where, v, depth + 1, path)
+
+
+def _short(text: str, n: int = 40) -> str:
+    return repr(text if len(text) <= n else text[:n] + "...")
 
 
 def _validate(raw: dict[str, Any], base: Path) -> dict[str, Any]:
@@ -290,12 +329,19 @@ def _positive(name: str, v: float) -> None:
         raise RigidintError(f"{name}: must be > 0, got {v}")
 
 
+#: the largest specimen dimension accepted, in in (about 25 km: beyond it squares overflow)
+MAX_LENGTH = 1e6
+
+
 def _check_ranges(v: dict[str, dict[str, Any]], base: Path) -> None:
     s, m, p, r = v["specimen"], v["material"], v["particles"], v["run"]
     if s["width"] != "auto":
         _positive("specimen.width", s["width"])
     _positive("specimen.height", s["height"])
     _positive("specimen.thickness", s["thickness"])
+    for k in ("width", "height", "thickness"):
+        if s[k] != "auto" and s[k] > MAX_LENGTH:
+            raise RigidintError(f"specimen.{k}: must be at most {MAX_LENGTH:g} in, got {s[k]:g}")
     if s["boundary"] not in ("particles", "interfaces"):
         raise RigidintError(
             f"specimen.boundary: {s['boundary']!r} unknown (particles or interfaces)"
@@ -312,6 +358,7 @@ def _check_ranges(v: dict[str, dict[str, Any]], base: Path) -> None:
     check_material(m["E"], m["G"], m["ft"])
     if not v["interfaces"]["beta"] > 1:
         raise RigidintError(f"interfaces.beta: must be > 1, got {v['interfaces']['beta']}")
+    _check_law(v["interfaces"])
     if v["notch"]["depth"] < 0:
         raise RigidintError(f"notch.depth: must be >= 0, got {v['notch']['depth']}")
     if v["notch"]["edge"] == "bottom" and v["notch"]["depth"] >= s["height"]:
@@ -370,3 +417,38 @@ def _check_ranges(v: dict[str, dict[str, Any]], base: Path) -> None:
         raise RigidintError(f"run.batch_tol: must be in [0, 0.5) (0 = exact), got {r['batch_tol']}")
     if r["engine"] not in ENGINES:
         raise RigidintError(f"run.engine: {r['engine']!r} unknown (engines: {', '.join(ENGINES)})")
+
+
+def _check_law(i: dict[str, Any]) -> None:
+    from .solve.laws import CRACKED_SHEAR, SHEAR, SOFTENING
+
+    for key, allowed in (
+        ("softening", SOFTENING),
+        ("shear", SHEAR),
+        ("cracked_shear", CRACKED_SHEAR),
+    ):
+        if i[key] not in allowed:
+            raise RigidintError(
+                f"interfaces.{key}: {i[key]!r} unknown (one of: {', '.join(allowed)})"
+            )
+    if not 2 <= i["teeth"] <= 1000:
+        raise RigidintError(
+            f"interfaces.teeth: must be in 2..1000 (one tooth is the brittle law), got {i['teeth']}"
+        )
+    for key in ("G_F", "cohesion", "friction"):
+        if i[key] < 0:
+            raise RigidintError(f"interfaces.{key}: must be >= 0, got {i[key]}")
+    if i["softening"] != "brittle" and not i["G_F"] > 0:
+        raise RigidintError(
+            f"interfaces.G_F: softening = {i['softening']!r} needs a fracture energy G_F > 0 "
+            "(lbf/in)"
+        )
+    if i["shear"] == "mohr_coulomb" and not i["cohesion"] > 0:
+        raise RigidintError(
+            'interfaces.cohesion: shear = "mohr_coulomb" needs a cohesion > 0 (psi)'
+        )
+    if i["cracked_shear"] == "friction" and not i["closure"]:
+        raise RigidintError(
+            'interfaces.cracked_shear: "friction" needs interfaces.closure = true (a cracked '
+            "interface transmits friction only in contact)"
+        )

@@ -15,6 +15,11 @@ import pytest
 import rigidint
 
 REL = 1e-9
+#: looser pins, with why: with closure and friction the contact iteration of compression_platens
+#: takes a different number of solves on each engine (its opening is not unique where part of the
+#: specimen is a mechanism); the events and loads agree to 1e-13, but W_f, which counts every
+#: stiffness drop of the iteration, differs by about 4e-6 between engines
+LOOSE = {("compression_platens", "W_f"): 1e-4}
 
 PINS = {
     "beta_dense": dict(
@@ -42,6 +47,32 @@ PINS = {
         w_peak=2.874986033700479e-05,
         W_f=0.0021186577664209162,
         stop="w_max",
+    ),
+    "compression": dict(
+        generated=293,
+        kept=292,
+        interfaces=680,
+        cut_by_notch=0,
+        events=336,
+        cracked=22,
+        left=0,
+        P_peak=1533.754838536896,
+        w_peak=8.039798640785161e-05,
+        W_f=0.036233070684084795,
+        stop="stop_load_ratio",
+    ),
+    "compression_platens": dict(
+        generated=293,
+        kept=292,
+        interfaces=680,
+        cut_by_notch=0,
+        events=473,
+        cracked=28,
+        left=0,
+        P_peak=1655.0226701498261,
+        w_peak=9.517654150971719e-05,
+        W_f=0.054051774927971134,
+        stop="stop_load_ratio",
     ),
     "fuller_large": dict(
         generated=9635,
@@ -110,6 +141,32 @@ PINS = {
         W_f=0.0636570137674037,
         stop="w_max",
     ),
+    "size_effect": dict(
+        generated=99,
+        kept=97,
+        interfaces=211,
+        cut_by_notch=4,
+        events=39,
+        cracked=0,
+        left=0,
+        P_peak=865.5736052420389,
+        w_peak=0.00013350076841668176,
+        W_f=0.016369593154090464,
+        stop="stop_load_ratio",
+    ),
+    "tension_softening": dict(
+        generated=254,
+        kept=254,
+        interfaces=583,
+        cut_by_notch=7,
+        events=362,
+        cracked=33,
+        left=1,
+        P_peak=822.3592490801544,
+        w_peak=2.3436956631252817e-05,
+        W_f=0.046244903389751464,
+        stop="separated",
+    ),
     "three_point_bending": dict(
         generated=1478,
         kept=1477,
@@ -158,7 +215,8 @@ def test_gallery_scene_at_seed_0_matches_its_pinned_values(name):
     got, want = _measure(name, overrides), PINS[name]
     for key, value in want.items():
         if isinstance(value, float):
-            assert math.isclose(got[key], value, rel_tol=REL), (key, got[key], value)
+            rel = LOOSE.get((name, key), REL)
+            assert math.isclose(got[key], value, rel_tol=rel), (key, got[key], value)
         else:
             assert got[key] == value, (key, got[key], value)
 
