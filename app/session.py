@@ -190,7 +190,8 @@ class Session:
         self._command(_running=True, _shown=None, _redraw=True, _steps=0, _back=0)
 
     def pause(self) -> None:
-        self._command(_running=False)
+        # a redraw: a frame drawn "running" while this came in must not stay on screen
+        self._command(_running=False, _redraw=True)
 
     def step(self, n: int = 1) -> None:
         """n events on (pauses a run): the next computed one, or a new one at the newest."""

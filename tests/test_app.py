@@ -146,17 +146,31 @@ def test_every_path_draws_the_engine_state(app):
     assert_true_picture(app, 12)
 
 
+def test_pause_is_on_screen_at_once(app):
+    s, v = app.shared, app.viewer
+    s.set_speed(30)
+    s.run()
+    end = time.monotonic() + 20
+    while "running" not in v.panel.status.content and time.monotonic() < end:
+        time.sleep(0.02)
+    assert "(running)" in v.panel.status.content
+    s.pause()
+    assert s.wait_idle(10)
+    assert "(paused)" in v.panel.status.content and "running" not in v.panel.status.content
+    assert_true_picture(app)
+
+
 def test_run_at_the_end_replays_from_0(app):
     s = app.shared
     s.set_speed(0)
     s.run()
     assert s.wait_idle(60) and s.info()["finished"]
     first = s.history()
+    gen = s.info()["generation"]
     s.set_speed(200)
     s.run()
-    time.sleep(0.05)
-    assert s.info()["running"] or s.info()["events"] < len(first)
     assert s.wait_idle(60)
+    assert s.info()["generation"] == gen + 1  # a new run of the same specimen
     assert s.history() == first  # the same events again
     assert_true_picture(app, len(first))
 
