@@ -11,7 +11,10 @@ from rigidint.studies.stress import cases, check
 def test_stress_quick(case, engine):
     r = check(case, engine)
     assert r["first_differing_event"] is None
-    assert r["max_rel_err"] < 1e-9
+    if case.per_event:
+        assert r["max_rel_err"] < 1e-9
+    else:  # floppy packings: P/w against the initial stiffness (see studies/stress.py)
+        assert r["max_err_secant"] < 1e-9 and r["max_rel_err"] < 1e-4
     assert r["max_residual"] < 1e-8
     assert r["finite"] and r["ok"]
 

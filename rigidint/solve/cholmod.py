@@ -123,8 +123,7 @@ class CholmodSolver:
             sd = F(e)
             c = kappa / (1.0 + kappa * sd[d])
             self.x -= sd * (c * self.x[d])
-            with quiet():
-                F.update_inplace(csc_matrix(([np.sqrt(kappa)], ([d], [0])), shape=(len(e), 1)))
+            F.update_inplace(csc_matrix(([np.sqrt(kappa)], ([d], [0])), shape=(len(e), 1)))
             self.extra.append((d, kappa))
             self.pins_added += 1
             s = F(b)
@@ -136,11 +135,10 @@ class CholmodSolver:
         bx = float(vf @ self.x[pf])
         db = delta * beta
         self.x += s * (db - c * (bx + db * bs))
-        with quiet():
-            F.update_inplace(
-                self._columns(np.array([row]), np.array([np.sqrt(abs(delta))])),
-                subtract=delta < 0,
-            )
+        F.update_inplace(
+            self._columns(np.array([row]), np.array([np.sqrt(abs(delta))])),
+            subtract=delta < 0,
+        )
         self.updates += 1
         return True
 

@@ -157,11 +157,15 @@ def _superlu(A):
     return factorize(A.tocsc())
 
 
-def pinned_solve(B, Bt, u0, k, free, pins: Pins | None = None, factor=_superlu):
+def pinned_solve(
+    B, Bt, u0, k, free, pins: Pins | None = None, factor=_superlu, detect: bool = True
+):
     """The state for w = 1 from a fresh assembly and factorization of K_FF with its mechanisms
     pinned (mechanisms.py): (u, pins, factor). ``pins`` from an earlier state with the same free
     DOFs are kept (they are still mechanisms: cracks only add some), and the rank-revealing step
-    runs on the matrix with them, so mechanisms added since are pinned too."""
+    runs on the matrix with them, so mechanisms added since are pinned too. ``detect=False``
+    with ``pins``: the caller knows the pins cover every mechanism of this state (the same state
+    was factorized or updated definite before); the step runs only if the factorization fails."""
     K = (Bt @ diags(k) @ B).tocsr()
     f = np.flatnonzero(free)
     u = u0.copy()
@@ -174,6 +178,9 @@ def pinned_solve(B, Bt, u0, k, free, pins: Pins | None = None, factor=_superlu):
         lu = factor(base)
     except RuntimeError:
         lu = None
+    if pins is not None and not detect and lu is not None:
+        u[f] = lu.solve(b)
+        return u, pins, lu
     found = find_pins(base, lu.solve if lu is not None else None)
     if pins is not None:
         extra = list(zip(found.dofs.tolist(), found.kappa.tolist(), strict=True))

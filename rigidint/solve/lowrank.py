@@ -54,7 +54,7 @@ class LowRankSolver:
         return (0 if self._pins is None else len(self._pins.dofs)) + len(self.extra)
 
     # -- a fresh start -----------------------------------------------------------------------
-    def _refactor(self, k: np.ndarray, free: np.ndarray) -> np.ndarray:
+    def _refactor(self, k: np.ndarray, free: np.ndarray, detect: bool = True) -> np.ndarray:
         self.factorizations += 1
         f = np.flatnonzero(free)
         same = self._pin_free is not None and np.array_equal(self._pin_free, free)
@@ -143,7 +143,11 @@ class LowRankSolver:
         return u
 
     def solve(self, k: np.ndarray, free: np.ndarray, changed: np.ndarray | None) -> np.ndarray:
-        fresh = changed is None or self._lu is None or self.n_up + len(changed) > self.restart
+        fresh = changed is None or self._lu is None
+        if not fresh and self.n_up + 2 * len(changed) > self.restart:
+            # restart at the last solved state (its pins are complete: every crack since the
+            # last fresh start went through the denominator test), then update as usual
+            self._refactor(self.k, self.free, detect=False)
         if not fresh:
             assert changed is not None
             rows = np.unique(changed)

@@ -94,16 +94,13 @@ def compare(ref, other) -> dict[str, Any]:
     return {"events_compared": n, "first_differing_event": first_diff, "max_rel_err_P_peak": err}
 
 
-def low_coordination_specimen(n: int = 2900, seed: int = 0):
-    """The low-coordination packing of issue 10: ``n`` relaxed random points, polydisperse discs
-    grown to near contact (studies.stress.relaxed_points), beta 1.3, a notch a quarter of the
-    width deep; mechanisms from the start (about 8 % pruned, a dozen pinned modes)."""
-    from ..model.network import build_network
-    from ..model.specimen import Material, Notch, build_specimen
-    from .stress import relaxed_points
+def low_coordination_specimen():
+    """The low-coordination packing of issue 10: 2,900 relaxed random points, polydisperse discs
+    grown to near contact, beta 1.3, a notch a quarter of the width deep; mechanisms from the
+    start (about 8 % pruned, a dozen pinned modes; studies.stress.low_coordination)."""
+    from .stress import low_coordination
 
-    p = relaxed_points(n, seed, (0.005, 0.03))
-    return build_specimen(p, build_network(p, 1.3), Material(), Notch(p.width / 4))
+    return low_coordination(2900, 0)
 
 
 #: (label, builder, exact events, reference events): specimens built in code, not from a scene
