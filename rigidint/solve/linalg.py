@@ -5,11 +5,12 @@ crack state: K(k) u = 0 on the free DOFs, u = u0 on the prescribed ones, with
 K(k) = B^T diag(k) B. ``changed`` names the rows of B whose stiffness changed since the last call
 (None: start over), so an incremental solver can update instead of refactoring.
 
-Mechanisms (modes that deform no spring) carry no force; those the engine cannot see from the
-crack state are caught here: a factorization that fails, or a solution whose relative residual is
-above ``RESIDUAL_TOL``, is redone on K + delta*diag(K) with iterative refinement against the true
-K. The null-space part of the right-hand side is zero, so refinement converges on the range of K
-and the forces come out exact; only the (non-unique) mechanism displacement is arbitrary.
+Mechanisms (modes that deform no spring) carry no force. Every fresh factorization runs the
+rank-revealing step of mechanisms.py and factorizes K_FF with the mechanisms pinned by springs
+that do no work (``pinned_solve``), so the matrix handed to a factorization is positive
+definite; the fast engines pin the mechanisms that cracks create as rank-one updates. The
+regularized, refined solve (K + delta*diag(K), refined against the true K) stays as the engine's
+last resort for a state that fails its checks; the tests see it unused.
 """
 
 from __future__ import annotations

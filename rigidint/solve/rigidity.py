@@ -5,7 +5,7 @@ A particle is loose when its intact constraint rows (2 per uncracked interface, 
 equal to their count): then its equilibrium forces every one of those rows to carry zero force, so
 it leaves the system with its interfaces, which may loosen its neighbors in turn. Dependent rows
 of rank below 3 (e.g. the top disc of a straight vertical chain) form a mechanism that can still
-carry load: such a particle stays, and the solver takes the mechanism mode out (linalg.py).
+carry load: such a particle stays, and the solver pins the mechanism mode (mechanisms.py).
 A cluster cut off from the supports (no path through interfaces to both a
 bottom and a top particle) carries no force either and leaves. A cluster that still spans bottom
 and top but lost the anchor keeps its load but can slide sideways: it gets an anchor of its own.

@@ -49,26 +49,23 @@ def generated_scene(n: int):
 
 def solve_time(eng: Engine, repeat: int = 5) -> float:
     """Seconds for one solve with the factor of the current state (median), with the fastest
-    factorization the engine uses (CHOLMOD simplicial where present, else cholespy)."""
-    from ..solve.assembly import row_stiffness, stiffness
+    factorization the engine uses (CHOLMOD simplicial where present, else cholespy), its
+    mechanisms pinned as the engine pins them."""
+    from ..solve.assembly import row_stiffness
+    from ..solve.linalg import pinned_solve
 
-    K = stiffness(eng.B, row_stiffness(eng.spec, eng.cracked, eng.gone))
-    f = np.flatnonzero(eng._free())
-    A = K[f][:, f]
+    k = row_stiffness(eng.spec, eng.cracked, eng.gone)
+    free = eng._free()
     if eng.solver.name == "cholmod":
-        from sksparse.cholmod import cholesky
-
-        F = cholesky(A.tocsc(), mode="simplicial")
-
-        def solve(rhs):
-            return F(rhs)
+        from ..solve.cholmod import _cholmod_factor as factor
     else:
-        solve = fast_factorize(A).solve
-    b = np.random.default_rng(0).normal(size=len(f))
+        factor = fast_factorize
+    _, _, lu = pinned_solve(eng.B, eng.Bt, eng.u0, k, free, factor=factor)
+    b = np.random.default_rng(0).normal(size=int(free.sum()))
     ts = []
     for _ in range(repeat):
         t = time.perf_counter()
-        solve(b)
+        lu.solve(b)
         ts.append(time.perf_counter() - t)
     return statistics.median(ts)
 
