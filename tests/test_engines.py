@@ -148,3 +148,20 @@ def test_fused_forces_equal_the_sparse_products():
     assert np.allclose(qn, qn2, rtol=0, atol=1e-12 * np.abs(qn2).max())
     assert np.allclose(qt, qt2, rtol=0, atol=1e-12 * np.abs(qt2).max())
     assert res < 1e-10 and res2 < 1e-10
+
+
+def test_bench_rows_on_a_packing_with_mechanisms():
+    """The benchmark runs on specimens built in code (the low-coordination packing's kind), and
+    its exact rows agree with the reference."""
+    from rigidint.studies.bench import bench_size
+    from rigidint.studies.stress import low_coordination
+
+    out = bench_size("tiny-lowcoord", lambda: low_coordination(500, 1), 30, 10, 1)
+    modes = {m["mode"]: m for m in out["modes"]}
+    assert out["solve_s"] > 0 and modes["reference"]["events"] == 10
+    for name in FAST:
+        row = modes[f"{name} (exact)"]
+        assert row["events"] == 30 and row["first_differing_event"] is None
+        # this packing softens 1e4-fold within 30 events: per event, the conditioning's limit
+        # (P/w agrees to 1e-9 of P0: tests/test_validity.py)
+        assert row["max_rel_err_P_peak"] < 1e-5
