@@ -116,6 +116,8 @@ class Engine:
         self._dead = np.zeros(m, bool)  # cracked | gone, kept up to date
         self._inv_strength = 1.0 / spec.strength
         self._krows = row_stiffness(spec, self.cracked, self.gone)
+        # (2m,) 1/k of the live springs, 0 elsewhere: the stored energy is sum q^2 / k
+        self._inv_krows = np.divide(1.0, self._krows, out=np.zeros(2 * m), where=self._krows > 0)
         self._settle(np.flatnonzero(spec.kept))
         unit = self._solve(initial=True)
         checks.check_carries(unit[3], spec)
@@ -186,9 +188,8 @@ class Engine:
         not to a small energy near separation; a solution with a mechanism's garbage in it is
         off by the order of P itself."""
         _, qn, qt, P = out
-        kn, kt = k[0::2], k[1::2]
-        on, ot = kn > 0, kt > 0
-        energy = float(np.dot(qn[on], qn[on] / kn[on]) + np.dot(qt[ot], qt[ot] / kt[ot]))
+        inv = self._inv_krows
+        energy = float(np.dot(qn * qn, inv[0::2]) + np.dot(qt * qt, inv[1::2]))
         P0 = getattr(self, "_P0", None) or checks.plate_stiffness(self.spec)
         return abs(P - energy) / max(energy, abs(P0))
 
@@ -253,6 +254,8 @@ class Engine:
         self._dead[es] = True
         self._krows[2 * es] = 0.0
         self._krows[2 * es + 1] = 0.0
+        self._inv_krows[2 * es] = 0.0
+        self._inv_krows[2 * es + 1] = 0.0
         self._pending = None  # the free set changed: start the linear algebra over
 
     # -- stepping ----------------------------------------------------------------------------
@@ -281,6 +284,7 @@ class Engine:
         self.cracked[crack] = True
         self._dead[crack] = True
         self._krows[2 * crack] = 0.0
+        self._inv_krows[2 * crack] = 0.0
         self._W_f += float(self.crack_energy[crack].sum())
         if self._pending is not None:
             self._pending = np.concatenate([self._pending, 2 * crack])
