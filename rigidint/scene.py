@@ -24,6 +24,9 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], Any]]] = {
         "width": ((*_NUM, str), "auto"),
         "height": (_NUM, 16.0),
         "thickness": (_NUM, 1.0),
+        "boundary": ((str,), "particles"),
+        "boundary_strength": (_NUM, 1.0),
+        "bonded_layer": (_NUM, 0.0),
     },
     "material": {"E": (_NUM, 2.84e6), "G": (_NUM, 1.42e6), "ft": (_NUM, 355.0)},
     "interfaces": {"beta": (_NUM, 1.2)},
@@ -69,12 +72,13 @@ REGIONS = ("bottom", "top", "left", "right")
 class Scene:
     """Validated scene: ``values[table][key]`` with defaults filled in; paths resolved."""
 
-    values: dict[str, dict[str, Any]] = field(default_factory=dict)
+    #: table -> key -> value, and "supports" -> the list of [[supports]] tables
+    values: dict[str, Any] = field(default_factory=dict)
     title: str = ""
     description: str = ""
     source: str = ""  # the scene file, or "" for a scene built in code
 
-    def __getitem__(self, table: str) -> dict[str, Any]:
+    def __getitem__(self, table: str) -> Any:
         return self.values[table]
 
     def get(self, dotted: str) -> Any:
@@ -182,8 +186,8 @@ def parse_value(text: str) -> Any:
         return text
 
 
-def _validate(raw: dict[str, Any], base: Path) -> dict[str, dict[str, Any]]:
-    out: dict[str, dict[str, Any]] = {}
+def _validate(raw: dict[str, Any], base: Path) -> dict[str, Any]:
+    out: dict[str, Any] = {}
     for t in raw:
         if t not in SCHEMA and t != "supports":
             raise RigidintError(f"scene: unknown table [{t}] (tables: {', '.join(SCHEMA)})")
@@ -292,6 +296,15 @@ def _check_ranges(v: dict[str, dict[str, Any]], base: Path) -> None:
         _positive("specimen.width", s["width"])
     _positive("specimen.height", s["height"])
     _positive("specimen.thickness", s["thickness"])
+    if s["boundary"] not in ("particles", "interfaces"):
+        raise RigidintError(
+            f"specimen.boundary: {s['boundary']!r} unknown (particles or interfaces)"
+        )
+    _positive("specimen.boundary_strength", s["boundary_strength"])
+    if s["bonded_layer"] < 0:
+        raise RigidintError(
+            f"specimen.bonded_layer: must be >= 0 (0: none), got {s['bonded_layer']}"
+        )
     for k in ("E", "G", "ft"):
         _positive(f"material.{k}", m[k])
     from .solve.checks import check_material  # the documented range (issue 10)
