@@ -88,11 +88,13 @@ def find_pins(Kff: csr_matrix, solve=None, seed: int = 0) -> Pins:
     empty = ~(d > 0)  # a DOF that no spring touches is a mechanism by itself
     dpos = np.where(empty, 1.0, d)
     s = 1.0 / np.sqrt(dpos)
-    S = diags(s)
-    A = (S @ Kff @ S).tocsr()
+    A = Kff.tocsr(copy=True)
+    rows = np.repeat(np.arange(n), np.diff(A.indptr))
+    A.data *= s[rows] * s[A.indices]  # S K S, S = diag(s)
+    gersh = float(np.bincount(rows, np.abs(A.data), minlength=n).max()) if A.nnz else 1.0
     if empty.any():
         A = (A + diags(empty.astype(float))).tocsr()  # pinned at once, below
-    gersh = float(np.abs(A).sum(axis=1).max())
+        gersh = max(gersh, 1.0)
     if solve is not None and not empty.any():
         ksolve = solve
 
