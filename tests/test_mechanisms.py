@@ -74,3 +74,28 @@ def test_fast_engines_keep_their_factor_through_mechanisms(floppy, engine):
     assert num["factorizations"] <= 1 + leaves + len(hist) // 100
     ref = list(Engine(spec, StopRules(max_events=60), "reference").run())
     assert [e.cracked for e in hist] == [e.cracked for e in ref]
+
+
+def test_square_lattice_mechanism_is_pinned_once():
+    """Equal discs on a square lattice (4 hinges each): a mechanism of the whole lattice, pinned
+    at the start; one factorization for the fast engines, the reference's loads."""
+    from rigidint.model.packing import Packing
+
+    n = 20
+    g = np.arange(n) + 0.5
+    X, Y = np.meshgrid(g, g)
+    x = np.column_stack([X.ravel(), Y.ravel()])
+    p = Packing(x=x, r=np.full(n * n, 0.45), width=float(n), height=float(n))
+    spec = build_specimen(p, build_network(p, 1.2), Material(), Notch(n / 4))
+    runs = {e: Engine(spec, StopRules(max_events=8), e) for e in available_engines()}
+    hists = {e: list(eng.run()) for e, eng in runs.items()}
+    ref = hists["reference"]
+    assert len(ref) == 8
+    for name, eng in runs.items():
+        num = eng.numerics()
+        assert num["mechanisms_pinned"] >= 1 and num["regularized_solves"] == 0
+        if name != "reference":
+            assert num["factorizations"] == 1
+        assert [e.cracked for e in hists[name]] == [e.cracked for e in ref]
+        for a, b in zip(ref, hists[name], strict=True):
+            assert b.P_peak == pytest.approx(a.P_peak, rel=1e-9)

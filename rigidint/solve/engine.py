@@ -3,6 +3,9 @@
 MODEL.md, steps 1-3: solve for w = 1, Y = max Qbar_n / R_v over uncracked interfaces in tension,
 w_c = 1 / Y, crack every interface with s_v >= Y (1 - 1e-9), solve again. Particles and clusters
 that lose their load path leave at the event that loosens them (decided from the crack state).
+Mechanisms that stay are pinned by the solvers (mechanisms.py). Before the run the engine refuses
+material outside the documented range and a specimen that carries (almost) nothing; every state
+and every event is checked (checks.py): a failed check is an error, never a silent wrong answer.
 """
 
 from __future__ import annotations
@@ -96,7 +99,7 @@ class Engine:
             }
         self.history: list[Event] = []
         self.max_residual = 0.0  # largest relative equilibrium residual of any state solved
-        self.max_energy_error = 0.0  # largest |P w - u^T K u| / u^T K u of any state solved
+        self.max_energy_error = 0.0  # largest |P - u^T K u| / max(u^T K u, P0) (w = 1) so far
         self.resolves = 0  # states solved again from the factor after a failed check
         self.fresh_starts = 0  # states solved again from a fresh factorization
         self.finished = False
@@ -169,11 +172,11 @@ class Engine:
 
     def _verify_energy(self, out, k: np.ndarray, free: np.ndarray):
         """Clapeyron's identity for the solved state; a fresh start once, then an error."""
-        err = self._energy_error(out, k)
+        err = self._energy_error(out)
         if not err <= checks.ENERGY_TOL:
             self.fresh_starts += 1
             out, _ = self._forces(self.solver.solve(k, free, None), k, free)
-            err = self._energy_error(out, k)
+            err = self._energy_error(out)
         self.max_energy_error = max(self.max_energy_error, err)
         if not err <= checks.ENERGY_TOL:
             raise RigidintError(
@@ -182,7 +185,7 @@ class Engine:
             )
         return out
 
-    def _energy_error(self, out, k: np.ndarray) -> float:
+    def _energy_error(self, out) -> float:
         """|P - u^T K u| for w = 1 (Clapeyron) over the initial stiffness P0 (or the state's own
         energy where larger): the equilibrium residual bounds u_F . r_F relative to the loads,
         not to a small energy near separation; a solution with a mechanism's garbage in it is
