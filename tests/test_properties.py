@@ -2,13 +2,14 @@
 invariant holds and all engines agree event by event.
 
 Area fractions 0.3-0.8 and beta 1.05-1.6; packings by random sequential placement (sparse,
-floppy: up to area fraction 0.5) and by the project's dense packer (Fuller, a given fraction).
+floppy: area fractions 0.3-0.55, where it jams) and by the project's dense packer (Fuller, its
+gap set from the wanted fraction: measured 0.5-0.8).
 A bounded set runs in CI; ``-m slow`` runs a larger one.
 """
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from rigidint.errors import RigidintError
@@ -33,12 +34,15 @@ def specimen(kind: str, fraction: float, beta: float, seed: int, notch: float):
         r = r[: int(np.searchsorted(np.cumsum(np.pi * r**2), fraction * SIDE**2)) + 1]
         p = random_sequential(r, SIDE, SIDE, seed)
         return build_specimen(p, build_network(p, beta), Material(), Notch(notch * SIDE))
+    # the dense packer fills the specimen; its gap sets the area fraction (about 0.8 at gaps of
+    # 0.02-0.03 r, about 0.55 at 0.3-0.45 r)
+    g = 0.02 + 0.3 * (0.8 - fraction) / 0.5
     scene = default_scene().with_values(
         **{
             "particles.gradation": "fuller",
             "particles.d_min": 0.6,
             "particles.d_max": 1.2,
-            "particles.aggregate_fraction": fraction,
+            "particles.gap": [g, min(1.5 * g, 0.45)],
             "particles.seed": seed,
             "specimen.width": SIDE,
             "specimen.height": SIDE,
@@ -77,10 +81,11 @@ def check_one(kind, fraction, beta, seed, notch) -> str:
         for ev in hist:
             assert np.isfinite([ev.w, ev.P_peak, ev.P_after, ev.W_f, ev.energy_released]).all()
             assert 0 < ev.w <= max(spec.packing.width, spec.packing.height)
-            assert -1e-8 * ev.P_peak <= ev.P_after <= ev.P_peak * (1 + 1e-8)
+            tol = 1e-8 * P0 * ev.w  # roundoff of the intact specimen's load at that w
+            assert -tol <= ev.P_after <= ev.P_peak + tol
             released += ev.w * (ev.P_peak - ev.P_after) / 2
             assert ev.energy_released == pytest.approx(released, rel=1e-12, abs=1e-300)
-            assert ev.energy_released >= -1e-12 * ev.w * ev.P_peak
+            assert ev.energy_released >= -tol * ev.w
         assert eng.max_energy_error <= 1e-8 and eng.max_residual <= 1e-10
         assert len(hist) == len(ref), name
         for a, b in zip(ref, hist, strict=True):
@@ -92,7 +97,7 @@ def check_one(kind, fraction, beta, seed, notch) -> str:
 
 
 packings = st.one_of(
-    st.tuples(st.just("sequential"), st.floats(0.3, 0.5)),
+    st.tuples(st.just("sequential"), st.floats(0.3, 0.55)),
     st.tuples(st.just("dense"), st.floats(0.3, 0.8)),
 )
 
@@ -106,7 +111,7 @@ packings = st.one_of(
 )
 def test_random_packings_are_refused_or_exact(packing, beta, seed, notch):
     kind, fraction = packing
-    check_one(kind, fraction, beta, seed, notch)
+    event(f"{kind}: {check_one(kind, fraction, beta, seed, notch)}")
 
 
 @pytest.mark.slow
@@ -119,7 +124,7 @@ def test_random_packings_are_refused_or_exact(packing, beta, seed, notch):
 )
 def test_random_packings_are_refused_or_exact_many(packing, beta, seed, notch):
     kind, fraction = packing
-    check_one(kind, fraction, beta, seed, notch)
+    event(f"{kind}: {check_one(kind, fraction, beta, seed, notch)}")
 
 
 def test_both_outcomes_occur():

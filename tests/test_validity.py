@@ -123,15 +123,17 @@ def test_summary_is_strict_json(tmp_path):
 
 
 def test_per_event_checks_refuse_what_cracking_cannot_do():
-    checks.check_event(1, 1e-3, 100.0, 60.0, 16.0)  # a plain event passes
+    P0 = 2e5  # lbf/in
+    checks.check_event(1, 1e-3, 100.0, 60.0, 16.0, P0)  # a plain event passes
+    checks.check_event(1, 1e-3, 100.0, -1e-7, 16.0, P0)  # roundoff around zero passes
     with pytest.raises(RigidintError, match="P_after"):
-        checks.check_event(3, 1e-3, 100.0, 100.1, 16.0)  # cracking stiffened it
+        checks.check_event(3, 1e-3, 100.0, 100.1, 16.0, P0)  # cracking stiffened it
     with pytest.raises(RigidintError, match="P_after"):
-        checks.check_event(3, 1e-3, 100.0, -1.0, 16.0)
+        checks.check_event(3, 1e-3, 100.0, -1.0, 16.0, P0)
     with pytest.raises(RigidintError, match="w = "):
-        checks.check_event(3, 4.4e9, 115.0, 50.0, 23.0)  # the w = 4.4e9 in
+        checks.check_event(3, 4.4e9, 115.0, 50.0, 23.0, P0)  # the w = 4.4e9 in
     with pytest.raises(RigidintError, match="w = "):
-        checks.check_event(3, float("nan"), 115.0, 50.0, 23.0)
+        checks.check_event(3, float("nan"), 115.0, 50.0, 23.0, P0)
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ range, and an initial secant stiffness P0 = P/w that is a real load path, not ro
 mechanism. At every state (engine.py): the equilibrium residual, and Clapeyron's energy identity
 P w = u^T K u = sum of k v^2 over the springs (a solution with a huge mechanism component passes
 the residual but not this). At every event: w finite and within the specimen's size, 0 <= P_after
-<= P_peak (1 + tol), the released energy >= 0. A failed check is an error naming the event.
+<= P_peak (to 1e-8 of P0 w), the released energy >= 0. A failed check is an error naming the event.
 """
 
 from __future__ import annotations
@@ -22,7 +22,8 @@ FT_OVER_E = (1e-9, 1e-1)
 #: P0 below this fraction of E * t * width / height (a homogeneous plate) is roundoff through
 #: a mechanism, not a load path (real specimens, notched and sparse ones included: above 1e-3)
 CARRY_TOL = 1e-7
-#: relative tolerance of the per-event checks (P_after <= P_peak (1 + tol), energy identity)
+#: tolerance of the per-event checks, relative to P0 * w (P_after in [0, P_peak]) and of the
+#: energy identity, relative to P0
 EVENT_TOL = 1e-8
 ENERGY_TOL = 1e-8
 
@@ -63,14 +64,19 @@ def check_carries(P0: float, spec) -> None:
         )
 
 
-def check_event(index: int, w: float, P_peak: float, P_after: float, w_bound: float) -> None:
-    """The per-event invariants; an error names the event and the check that failed."""
+def check_event(
+    index: int, w: float, P_peak: float, P_after: float, w_bound: float, P0: float
+) -> None:
+    """The per-event invariants; an error names the event and the check that failed. The
+    tolerance is relative to P0 * w, the load of the intact specimen at that w: near separation
+    P_after is roundoff of that size around zero."""
     where = f"solver: event {index}: "
     if not (np.isfinite(w) and 0 < w <= w_bound):
         raise RigidintError(where + f"w = {w:.3g} in is not in (0, {w_bound:.3g}]")
     if not (np.isfinite(P_peak) and P_peak > 0):
         raise RigidintError(where + f"P_peak = {P_peak:.3g} lbf is not positive")
-    if not (np.isfinite(P_after) and -EVENT_TOL * P_peak <= P_after <= P_peak * (1 + EVENT_TOL)):
+    tol = EVENT_TOL * abs(P0) * w
+    if not (np.isfinite(P_after) and -tol <= P_after <= P_peak + tol):
         raise RigidintError(
             where + f"P_after = {P_after:.6g} lbf is not in [0, P_peak = {P_peak:.6g}]: cracking "
             "cannot stiffen the specimen"

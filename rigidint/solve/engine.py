@@ -294,7 +294,7 @@ class Engine:
         left = self._settle(np.unique(np.concatenate([self.spec.i[crack], self.spec.j[crack]])))
         self._unit = self._solve()
         P_after = self._unit[3] * w_c
-        checks.check_event(len(self.history) + 1, w_c, P_peak, P_after, self.w_bound)
+        checks.check_event(len(self.history) + 1, w_c, P_peak, P_after, self.w_bound, self._P0)
         self._released += w_c * (P_peak - P_after) / 2
         if P_peak > self._peak[0]:
             self._peak = (P_peak, w_c)
