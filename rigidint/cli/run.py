@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import sys
-import time
 
 from ..api import Simulation
+from ..errors import RigidintError
 from ..io.outputs import OutputDir, write_events, write_interfaces, write_json, write_particles
 from ..solve.guard import check_resources
 from ..solve.names import ENGINES
 from . import progress as bars
+from . import signals
 from .args import load, scene_args
 
 
@@ -20,41 +20,21 @@ def add_parser(sub) -> None:
     p.add_argument("--out", default="out", help="output folder (default: out)")
     p.add_argument("--engine", choices=list(ENGINES), help="linear algebra engine")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    force_arg(p)
+
+
+def force_arg(p) -> None:
     p.add_argument(
-        "--force", action="store_true", help="run even where the estimated memory is too much"
+        "--force",
+        action="store_true",
+        help="run even where the estimated memory is too much, replace an --out that holds "
+        "other files, and read a particle CSV of any length",
     )
 
 
-class Progress:
-    """A one-line progress display on a terminal (nothing when output is not a terminal)."""
-
-    def __init__(self, sim: Simulation, enabled: bool):
-        self.sim = sim
-        self.enabled = enabled and sys.stderr.isatty()
-        self.last = 0.0
-
-    def update(self, _event=None, force: bool = False) -> None:
-        now = time.perf_counter()
-        if not self.enabled or (not force and now - self.last < 0.2):
-            return
-        self.last = now
-        hist = self.sim.events
-        ev = hist[-1] if hist else None
-        text = f"  {len(hist)} events" + (
-            f", w = {ev.w:.4g} in, P = {ev.P_after:.4g} lbf, peak {self.sim.peak[0]:.4g} lbf"
-            if ev
-            else ""
-        )
-        print("\r" + text.ljust(78), end="", file=sys.stderr, flush=True)
-
-    def close(self) -> None:
-        if self.enabled:
-            self.update(force=True)
-            print(file=sys.stderr)
-
-
-def run_to_end(sim: Simulation, progress: Progress | None = None) -> bool:
-    """Run ``sim`` to its stop rule; True if Ctrl-C interrupted it (the events so far stay)."""
+def run_to_end(sim: Simulation, progress: bars.EventBar | None = None) -> bool:
+    """Run ``sim`` to its stop rule; True if a signal (SIGINT, SIGTERM, SIGHUP) interrupted it
+    (the events so far stay)."""
     try:
         sim.run(progress.update if progress else None)
         return False
@@ -65,32 +45,49 @@ def run_to_end(sim: Simulation, progress: Progress | None = None) -> bool:
             progress.close()
 
 
+def write_outputs(out: OutputDir, sim: Simulation, interrupted: bool) -> None:
+    """The files the scene asks for, into ``out``'s staging folder; a failed write (a full disk,
+    no permission) is one line and leaves the previous outputs as they were."""
+    o, spec = sim.scene["output"], sim.specimen
+    name = ""
+    try:
+        if o["particles"]:
+            write_particles(out.path(name := "particles.csv"), spec)
+        if o["interfaces"]:
+            write_interfaces(out.path(name := "interfaces.csv"), spec)
+        if o["events"]:
+            write_events(out.path(name := "events.csv"), sim.events)
+        if o["summary"]:
+            write_json(out.path(name := "summary.json"), sim.summary(interrupted))
+    except OSError as e:
+        raise RigidintError(
+            f"--out: cannot write {name} in {out.out}: {e.strerror or e}; "
+            f"the previous {out.out} is kept"
+        ) from None
+
+
 def main(args: argparse.Namespace) -> int:
     scene = load(args)
     check_resources(scene, force=args.force)
-    out = OutputDir(args.out)
+    with signals.deferred():  # a signal here leaves no staging folder behind
+        out = OutputDir(args.out, force=args.force)
     try:
         on = bars.enabled(args.quiet)
         with bars.stage("building and factorizing", on):
             sim = Simulation(scene, engine=args.engine)
-        interrupted = run_to_end(sim, bars.EventBar(sim, on))  # type: ignore[arg-type]
-        o, spec = scene["output"], sim.specimen
-        if o["particles"]:
-            write_particles(out.path("particles.csv"), spec)
-        if o["interfaces"]:
-            write_interfaces(out.path("interfaces.csv"), spec)
-        if o["events"]:
-            write_events(out.path("events.csv"), sim.events)
-        if o["summary"]:
-            write_json(out.path("summary.json"), sim.summary(interrupted))
+        interrupted = run_to_end(sim, bars.EventBar(sim, on)) or signals.received()
+        with signals.deferred(raise_after=False):  # the write is never cut in half
+            write_outputs(out, sim, interrupted)
+            out.commit()
     except BaseException:
-        out.discard()
+        with signals.deferred(raise_after=False):
+            out.discard()
         raise
-    out.commit()
     P, w = sim.peak
+    stop = "interrupted" if interrupted else sim.stop_reason
     print(
-        f"{len(sim.events)} events ({sim.stop_reason or 'interrupted'}), peak {P:.6g} lbf at "
-        f"w = {w:.6g} in, {spec.n_kept}/{spec.n_generated} particles, {spec.m} interfaces "
-        f"-> {args.out}"
+        f"{len(sim.events)} events ({stop}), peak {P:.6g} lbf at "
+        f"w = {w:.6g} in, {sim.specimen.n_kept}/{sim.specimen.n_generated} particles, "
+        f"{sim.specimen.m} interfaces -> {args.out}"
     )
-    return 130 if interrupted else 0
+    return signals.status() if interrupted or signals.received() else 0
