@@ -77,17 +77,6 @@ class CholmodSolver:
     def pinned(self) -> int:
         return (0 if self._pins is None else len(self._pins.dofs)) + len(self.extra)
 
-    def _columns(self, rows: np.ndarray, scale: np.ndarray) -> csc_matrix:
-        """(n_free, len(rows)) CSC: scale * B_F[row]^T, built straight from B_F's CSR arrays."""
-        Bf = self.Bf
-        lo, hi = Bf.indptr[rows], Bf.indptr[rows + 1]
-        take = np.concatenate([np.arange(a, b) for a, b in zip(lo, hi, strict=True)])
-        data = Bf.data[take] * np.repeat(scale, hi - lo)
-        indptr = np.concatenate([[0], np.cumsum(hi - lo)])
-        C = csc_matrix((data, Bf.indices[take], indptr), shape=(Bf.shape[1], len(rows)))
-        C.has_sorted_indices = True
-        return C
-
     def _rhs(self, k: np.ndarray) -> np.ndarray:
         return -(self.Bt_top @ (k[self.top_rows] * self.Bu0[self.top_rows]))[self.f]
 
@@ -135,10 +124,11 @@ class CholmodSolver:
         bx = float(vf @ self.x[pf])
         db = delta * beta
         self.x += s * (db - c * (bx + db * bs))
-        F.update_inplace(
-            self._columns(np.array([row]), np.array([np.sqrt(abs(delta))])),
-            subtract=delta < 0,
+        o = np.argsort(pf)
+        C = csc_matrix(
+            (vf[o] * np.sqrt(abs(delta)), pf[o], np.array([0, len(pf)])), shape=(len(self.f), 1)
         )
+        F.update_inplace(C, subtract=delta < 0)
         self.updates += 1
         return True
 
