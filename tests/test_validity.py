@@ -119,7 +119,9 @@ def test_summary_is_strict_json(tmp_path):
         raise ValueError(f"non-strict JSON constant {name}")
 
     data = json.loads((out / "summary.json").read_text(), parse_constant=refuse)
-    assert data["numerics"]["max_energy_identity_error"] < checks.ENERGY_TOL
+    num = data["numerics"]
+    assert num["max_energy_identity_error"] < checks.ENERGY_TOL
+    assert 1 <= num["initial_condition_estimate"] < 1e12  # mechanisms pinned: well away
 
 
 def test_per_event_checks_refuse_what_cracking_cannot_do():

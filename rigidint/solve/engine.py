@@ -123,6 +123,9 @@ class Engine:
         self._inv_krows = np.divide(1.0, self._krows, out=np.zeros(2 * m), where=self._krows > 0)
         self._settle(np.flatnonzero(spec.kept))
         unit = self._solve(initial=True)
+        pins = getattr(self.solver, "_pins", None) or getattr(self.solver, "pins", None)
+        #: condition estimate of the pinned, unit-diagonal K_FF at the start (mechanisms.py)
+        self.condition0 = float(pins.condition) if pins is not None else 1.0
         checks.check_carries(unit[3], spec)
         self._P0 = unit[3]  # lbf/in: initial secant stiffness
         self._unit = self._verify_energy(unit, self._k(), self._free())
@@ -329,6 +332,7 @@ class Engine:
             "max_relative_residual": self.max_residual,
             "max_energy_identity_error": self.max_energy_error,
             "initial_stiffness_over_plate": self._P0 / checks.plate_stiffness(self.spec),
+            "initial_condition_estimate": self.condition0,
             "regularized_solves": sv.regularized_solves,
             "factorizations": getattr(sv, "factorizations", len(self.history) + 1),
             "rank_one_updates": getattr(sv, "updates", 0),
