@@ -3,6 +3,9 @@
 MODEL.md, steps 1-3: solve for w = 1, Y = max Qbar_n / R_v over uncracked interfaces in tension,
 w_c = 1 / Y, crack every interface with s_v >= Y (1 - 1e-9), solve again. Particles and clusters
 that lose their load path leave at the event that loosens them (decided from the crack state).
+Mechanisms that stay are pinned by the solvers (mechanisms.py). Before the run the engine refuses
+material outside the documented range and a specimen that carries (almost) nothing; every state
+and every event is checked (checks.py): a failed check is an error, never a silent wrong answer.
 """
 
 from __future__ import annotations
@@ -100,7 +103,7 @@ class Engine:
             }
         self.history: list[Event] = []
         self.max_residual = 0.0  # largest relative equilibrium residual of any state solved
-        self.max_energy_error = 0.0  # largest |P w - u^T K u| / u^T K u of any state solved
+        self.max_energy_error = 0.0  # largest |P - u^T K u| / max(u^T K u, P0) (w = 1) so far
         self.resolves = 0  # states solved again from the factor after a failed check
         self.fresh_starts = 0  # states solved again from a fresh factorization
         self.finished = False
@@ -122,8 +125,13 @@ class Engine:
         self._krows = row_stiffness(spec, self.cracked, self.gone)
         if self.law is not None:
             self.law.k_init = self._krows.copy()
+        # (2m,) 1/k of the live springs, 0 elsewhere: the stored energy is sum q^2 / k
+        self._inv_krows = np.divide(1.0, self._krows, out=np.zeros(2 * m), where=self._krows > 0)
         self._settle(np.flatnonzero(spec.kept))
         unit = self._solve(initial=True)
+        pins = getattr(self.solver, "_pins", None) or getattr(self.solver, "pins", None)
+        #: condition estimate of the pinned, unit-diagonal K_FF at the start (mechanisms.py)
+        self.condition0 = float(pins.condition) if pins is not None else 1.0
         checks.check_carries(unit[3], spec)
         self._P0 = unit[3]  # lbf/in: initial secant stiffness
         self._unit = self._verify_energy(unit, self._k(), self._free())
@@ -173,11 +181,11 @@ class Engine:
 
     def _verify_energy(self, out, k: np.ndarray, free: np.ndarray):
         """Clapeyron's identity for the solved state; a fresh start once, then an error."""
-        err = self._energy_error(out, k)
+        err = self._energy_error(out)
         if not err <= checks.ENERGY_TOL:
             self.fresh_starts += 1
             out, _ = self._forces(self.solver.solve(k, free, None), k, free)
-            err = self._energy_error(out, k)
+            err = self._energy_error(out)
         self.max_energy_error = max(self.max_energy_error, err)
         if not err <= checks.ENERGY_TOL:
             raise RigidintError(
@@ -186,15 +194,19 @@ class Engine:
             )
         return out
 
-    def _energy_error(self, out, k: np.ndarray) -> float:
+    def _sync_inv_k(self, rows: np.ndarray) -> None:
+        """Keep 1/k of the live springs in step with ``_krows`` at the rows that changed."""
+        k = self._krows[rows]
+        self._inv_krows[rows] = np.divide(1.0, k, out=np.zeros(len(k)), where=k > 0)
+
+    def _energy_error(self, out) -> float:
         """|P - u^T K u| for w = 1 (Clapeyron) over the initial stiffness P0 (or the state's own
         energy where larger): the equilibrium residual bounds u_F . r_F relative to the loads,
         not to a small energy near separation; a solution with a mechanism's garbage in it is
         off by the order of P itself."""
         _, qn, qt, P = out
-        kn, kt = k[0::2], k[1::2]
-        on, ot = kn > 0, kt > 0
-        energy = float(np.dot(qn[on], qn[on] / kn[on]) + np.dot(qt[ot], qt[ot] / kt[ot]))
+        inv = self._inv_krows
+        energy = float(np.dot(qn * qn, inv[0::2]) + np.dot(qt * qt, inv[1::2]))
         P0 = getattr(self, "_P0", None) or checks.plate_stiffness(self.spec)
         return abs(P - energy) / max(energy, abs(P0))
 
@@ -268,6 +280,8 @@ class Engine:
         self._dead[es] = True
         self._krows[2 * es] = 0.0
         self._krows[2 * es + 1] = 0.0
+        self._inv_krows[2 * es] = 0.0
+        self._inv_krows[2 * es + 1] = 0.0
         self._pending = None  # the free set changed: start the linear algebra over
 
     # -- stepping ----------------------------------------------------------------------------
@@ -307,6 +321,7 @@ class Engine:
             self.cracked |= self.law.failed
             self._dead |= self.law.failed
             self._W_f += energy * w_c**2
+        self._sync_inv_k(rows)
         if self._pending is not None:
             self._pending = np.concatenate([self._pending, rows])
         left = self._settle(np.unique(np.concatenate([self.spec.i[crack], self.spec.j[crack]])))
@@ -320,7 +335,7 @@ class Engine:
         P_chk = min(P_after, P_peak) if closing else P_after
         if abs(P_after) <= SEPARATED * self._P0 * w_c:
             P_chk = max(P_chk, 0.0)
-        checks.check_event(len(self.history) + 1, w_c, P_peak, P_chk, self.w_bound)
+        checks.check_event(len(self.history) + 1, w_c, P_peak, P_chk, self.w_bound, self._P0)
         self._released += w_c * (P_peak - P_after) / 2
         if P_peak > self._peak[0]:
             self._peak = (P_peak, w_c)
@@ -355,6 +370,7 @@ class Engine:
             "max_relative_residual": self.max_residual,
             "max_energy_identity_error": self.max_energy_error,
             "initial_stiffness_over_plate": self._P0 / checks.plate_stiffness(self.spec),
+            "initial_condition_estimate": self.condition0,
             "regularized_solves": sv.regularized_solves,
             "factorizations": getattr(sv, "factorizations", len(self.history) + 1),
             "rank_one_updates": getattr(sv, "updates", 0),

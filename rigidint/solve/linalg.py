@@ -5,11 +5,12 @@ crack state: K(k) u = 0 on the free DOFs, u = u0 on the prescribed ones, with
 K(k) = B^T diag(k) B. ``changed`` names the rows of B whose stiffness changed since the last call
 (None: start over), so an incremental solver can update instead of refactoring.
 
-Mechanisms (modes that deform no spring) carry no force; those the engine cannot see from the
-crack state are caught here: a factorization that fails, or a solution whose relative residual is
-above ``RESIDUAL_TOL``, is redone on K + delta*diag(K) with iterative refinement against the true
-K. The null-space part of the right-hand side is zero, so refinement converges on the range of K
-and the forces come out exact; only the (non-unique) mechanism displacement is arbitrary.
+Mechanisms (modes that deform no spring) carry no force. Every fresh factorization runs the
+rank-revealing step of mechanisms.py and factorizes K_FF with the mechanisms pinned by springs
+that do no work (``pinned_solve``), so the matrix handed to a factorization is positive
+definite; the fast engines pin the mechanisms that cracks create as rank-one updates. The
+regularized, refined solve (K + delta*diag(K), refined against the true K) stays as the engine's
+last resort for a state that fails its checks; the tests see it unused.
 """
 
 from __future__ import annotations
@@ -157,11 +158,15 @@ def _superlu(A):
     return factorize(A.tocsc())
 
 
-def pinned_solve(B, Bt, u0, k, free, pins: Pins | None = None, factor=_superlu):
+def pinned_solve(
+    B, Bt, u0, k, free, pins: Pins | None = None, factor=_superlu, detect: bool = True
+):
     """The state for w = 1 from a fresh assembly and factorization of K_FF with its mechanisms
     pinned (mechanisms.py): (u, pins, factor). ``pins`` from an earlier state with the same free
     DOFs are kept (they are still mechanisms: cracks only add some), and the rank-revealing step
-    runs on the matrix with them, so mechanisms added since are pinned too."""
+    runs on the matrix with them, so mechanisms added since are pinned too. ``detect=False``
+    with ``pins``: the caller knows the pins cover every mechanism of this state (the same state
+    was factorized or updated definite before); the step runs only if the factorization fails."""
     K = (Bt @ diags(k) @ B).tocsr()
     f = np.flatnonzero(free)
     u = u0.copy()
@@ -174,6 +179,9 @@ def pinned_solve(B, Bt, u0, k, free, pins: Pins | None = None, factor=_superlu):
         lu = factor(base)
     except RuntimeError:
         lu = None
+    if pins is not None and not detect and lu is not None:
+        u[f] = lu.solve(b)
+        return u, pins, lu
     found = find_pins(base, lu.solve if lu is not None else None)
     if pins is not None:
         extra = list(zip(found.dofs.tolist(), found.kappa.tolist(), strict=True))
