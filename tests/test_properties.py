@@ -102,7 +102,14 @@ packings = st.one_of(
 )
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# the CI set is derandomized (the same 12 examples every run: CI cannot fail by chance); the slow
+# set below explores new examples each run
+@settings(
+    max_examples=12,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow],
+)
 @given(
     packing=packings,
     beta=st.floats(1.05, 1.6),
