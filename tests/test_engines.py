@@ -41,9 +41,9 @@ def test_cholmod_is_offered_where_installed():
     from rigidint.solve import cholmod
 
     assert ("cholmod" in FAST) == cholmod.AVAILABLE
-    small = Engine(lattice_specimen(4, 4), engine="auto")
+    small = Engine(lattice_specimen(4, 4), solver="auto")
     assert small.solver.name == "lowrank"  # tiny systems: the product form is faster
-    big = Engine(lattice_specimen(40, 40), engine="auto")
+    big = Engine(lattice_specimen(40, 40), solver="auto")
     assert big.solver.name == ("cholmod" if cholmod.AVAILABLE else "lowrank")
 
 
@@ -123,7 +123,8 @@ def test_particle_that_loses_its_load_path_leaves(engine):
 
 def test_fused_forces_equal_the_sparse_products():
     """Large specimens compute the per-event forces in one compiled pass: the same numbers."""
-    from rigidint.solve.engine import FUSED_ABOVE
+    from rigidint.solve.assembly import row_stiffness
+    from rigidint.solve.forces import COMPILED_ABOVE, ForcePass
 
     scene = default_scene().with_values(
         **{
@@ -136,14 +137,16 @@ def test_fused_forces_equal_the_sparse_products():
         }
     )
     spec = build(scene)
-    assert spec.m > FUSED_ABOVE
+    assert spec.m > COMPILED_ABOVE
     eng = Engine(spec, StopRules(max_events=30))
-    assert eng._fused is not None
+    assert eng.forces.geometry is not None  # the engine uses the compiled pass here
     list(eng.run())
-    u, k, free = eng._unit[0], eng._k(), eng._free()
-    (_, qn, qt, P), res = eng._forces_fused(u, k, free)
-    eng._fused = None
-    (_, qn2, qt2, P2), res2 = eng._forces(u, k, free)
+    st = eng.state_at(len(eng.history))
+    w = st.w
+    u, free = st.u.ravel() / w, spec.free_mask(st.active, eng.anchors)
+    k = row_stiffness(spec, st.cracked, st.gone)
+    (_, qn, qt, P), res = eng.forces.compiled(u, k, free)
+    (_, qn2, qt2, P2), res2 = ForcePass.of(spec, eng.B, eng.Bt, eng.u0, compiled=False)(u, k, free)
     assert P == pytest.approx(P2, rel=1e-12)
     assert np.allclose(qn, qn2, rtol=0, atol=1e-12 * np.abs(qn2).max())
     assert np.allclose(qt, qt2, rtol=0, atol=1e-12 * np.abs(qt2).max())

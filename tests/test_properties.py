@@ -74,7 +74,7 @@ def check_one(kind, fraction, beta, seed, notch) -> str:
                 list(Engine(spec, StopRules(max_events=EVENTS), name).run())
         return "refused"
     ref, ref_eng = runs["reference"]
-    P0 = ref_eng._P0
+    P0 = ref_eng.P0
     for name, (hist, eng) in runs.items():
         assert eng.stop_reason
         released = 0.0
@@ -86,7 +86,7 @@ def check_one(kind, fraction, beta, seed, notch) -> str:
             released += ev.w * (ev.P_peak - ev.P_after) / 2
             assert ev.energy_released == pytest.approx(released, rel=1e-12, abs=1e-300)
             assert ev.energy_released >= -tol * ev.w
-        assert eng.max_energy_error <= 1e-8 and eng.max_residual <= 1e-10
+        assert eng.num.max_energy_error <= 1e-8 and eng.num.max_residual <= 1e-10
         assert len(hist) == len(ref), name
         for a, b in zip(ref, hist, strict=True):
             assert a.cracked == b.cracked and a.left == b.left, name

@@ -21,14 +21,13 @@ from . import checks
 from .assembly import kinematic_matrix, row_stiffness
 from .capture import CAUGHT
 from .events import Event, StopRules
+from .forces import ForcePass
 from .laws import LawParams, LawState
 from .linalg import RESIDUAL_TOL, ReferenceSolver, Solver, regularized_solve
 from .rigidity import Rigidity, split_clusters
 from .solvers import make_solver
 
 TIE_TOL = 1e-9
-#: specimens with more interfaces than this compute the per-event forces in one compiled pass
-FUSED_ABOVE = 5000
 #: the specimen has separated when its secant stiffness P/w falls below this fraction of the
 #: initial one: what is left is rounding noise, not a load path
 SEPARATED = 1e-7
@@ -50,14 +49,30 @@ class State:
     ratio: np.ndarray  # (m,) Qn / R_v (0 on cracked and gone interfaces)
 
 
+@dataclass
+class Numerics:
+    """What the checks of every state found (summary.json "numerics" reads it)."""
+
+    max_residual: float = 0.0  # largest relative equilibrium residual of any state solved
+    max_energy_error: float = 0.0  # largest |P - u^T K u| / max(u^T K u, P0) (w = 1)
+    resolves: int = 0  # states solved again from the factor after a failed check
+    fresh_starts: int = 0  # states solved again from a fresh factorization
+    condition0: float = 1.0  # condition estimate of the pinned, unit-diagonal K_FF at the start
+    caught0: int = 0  # solver messages captured before this engine (capture.CAUGHT)
+
+
 class Engine:
-    """Stepping API over one specimen; ``history`` holds the events so far."""
+    """The event-by-event algorithm over one specimen; ``history`` holds the events so far.
+
+    ``solver`` picks the linear algebra behind it ("auto", "reference", "lowrank", "cholmod":
+    what the scene's ``run.engine`` and ``--engine`` name).
+    """
 
     def __init__(
         self,
         spec: Specimen,
         stop: StopRules | None = None,
-        engine: str = "auto",
+        solver: str = "auto",
         batch_tol: float = 0.0,
         law: LawParams | None = None,
     ):
@@ -67,7 +82,7 @@ class Engine:
         # the interface law (laws.py); None: the paper's, on the original code path
         self.law = None if law is None or law.paper else LawState(spec, law)
         self.stop = stop or StopRules()
-        self._caught0 = CAUGHT["messages"]
+        self.num = Numerics(caught0=CAUGHT["messages"])
         #: a displacement larger than the specimen is outside the model (small displacements)
         self.w_bound = float(max(spec.packing.width, spec.packing.height))
         # ties crack together; batch_tol > 0 is an approximate mode: every interface within
@@ -77,35 +92,12 @@ class Engine:
         self.Bt = self.B.T.tocsr()
         N, m = spec.packing.n, spec.m
         self.u0 = spec.unit_displacement()
-        self.solver: Solver = make_solver(engine, self.B, self.u0)
+        #: the linear algebra (``solver`` names it: the scene's run.engine, --engine)
+        self.solver: Solver = make_solver(solver, self.B, self.u0)
         self.rigidity = Rigidity(spec)
-        # the right-hand side f = -K_FP u_P only involves rows of B that see the top particles
-        self._load_dofs, self._load_sign = spec.loaded_dofs, spec.load_sign
-        self._Bu0 = self.B @ self.u0
-        self._top_rows = np.flatnonzero(self._Bu0)
-        Bt_top = self.Bt[:, self._top_rows].tocsr()
-        self._f_dofs = np.flatnonzero(np.diff(Bt_top.indptr))  # DOFs where f can be nonzero
-        self._Bt_top = Bt_top[self._f_dofs]
+        self.forces = ForcePass.of(spec, self.B, self.Bt, self.u0)
         self.crack_energy = spec.strength**2 / (2 * spec.kn)
-        self._fused: dict | None = None
-        if spec.m > FUSED_ABOVE:
-            from .kernels import interface_forces
-
-            nid = spec.network_id
-            self._fused = {
-                "kernel": interface_forces,
-                "i": spec.i,
-                "j": spec.j,
-                "nx": np.ascontiguousarray(spec.network.n[nid, 0]),
-                "ny": np.ascontiguousarray(spec.network.n[nid, 1]),
-                "ai": spec.network.a_i[nid],
-                "aj": spec.network.a_j[nid],
-            }
         self.history: list[Event] = []
-        self.max_residual = 0.0  # largest relative equilibrium residual of any state solved
-        self.max_energy_error = 0.0  # largest |P - u^T K u| / max(u^T K u, P0) (w = 1) so far
-        self.resolves = 0  # states solved again from the factor after a failed check
-        self.fresh_starts = 0  # states solved again from a fresh factorization
         self.finished = False
         self.stop_reason = ""
         # crack state
@@ -131,7 +123,7 @@ class Engine:
         unit = self._solve(initial=True)
         pins = getattr(self.solver, "_pins", None) or getattr(self.solver, "pins", None)
         #: condition estimate of the pinned, unit-diagonal K_FF at the start (mechanisms.py)
-        self.condition0 = float(pins.condition) if pins is not None else 1.0
+        self.num.condition0 = float(pins.condition) if pins is not None else 1.0
         checks.check_carries(unit[3], spec)
         self._P0 = unit[3]  # lbf/in: initial secant stiffness
         self._unit = self._verify_energy(unit, self._k(), self._free())
@@ -160,16 +152,16 @@ class Engine:
         self._pending = np.zeros(0, np.int64)
         out, res = self._forces(u, k, free)
         if not res <= RESIDUAL_TOL and hasattr(self.solver, "resolve"):
-            self.resolves += 1
+            self.num.resolves += 1
             out, res = self._forces(self.solver.resolve(), k, free)
         if not res <= RESIDUAL_TOL:
-            self.fresh_starts += 1
+            self.num.fresh_starts += 1
             out, res = self._forces(self.solver.solve(k, free, None), k, free)
         if not res <= RESIDUAL_TOL:
             u, _ = regularized_solve(self.B, self.Bt, self.u0, k, free)
             self.solver.regularized_solves += 1
             out, res = self._forces(u, k, free)
-        self.max_residual = max(self.max_residual, res)
+        self.num.max_residual = max(self.num.max_residual, res)
         if not res <= RESIDUAL_TOL:
             raise RigidintError(
                 f"solver: event {len(self.history) + 1}: no equilibrium solution "
@@ -183,10 +175,10 @@ class Engine:
         """Clapeyron's identity for the solved state; a fresh start once, then an error."""
         err = self._energy_error(out)
         if not err <= checks.ENERGY_TOL:
-            self.fresh_starts += 1
+            self.num.fresh_starts += 1
             out, _ = self._forces(self.solver.solve(k, free, None), k, free)
             err = self._energy_error(out)
-        self.max_energy_error = max(self.max_energy_error, err)
+        self.num.max_energy_error = max(self.num.max_energy_error, err)
         if not err <= checks.ENERGY_TOL:
             raise RigidintError(
                 f"solver: event {len(self.history) + 1}: the solution breaks the energy "
@@ -211,30 +203,7 @@ class Engine:
         return abs(P - energy) / max(energy, abs(P0))
 
     def _forces(self, u: np.ndarray, k: np.ndarray, free: np.ndarray):
-        if self._fused is not None:
-            return self._forces_fused(u, k, free)
-        q = k * (self.B @ u)
-        r = self.Bt @ q  # nodal forces: reactions on prescribed DOFs, residual on free ones
-        P = float(r[self._load_dofs] @ self._load_sign)  # reactions on the loaded DOFs
-        f = self._Bt_top @ (k[self._top_rows] * self._Bu0[self._top_rows])
-        f_norm = float(np.linalg.norm(f[free[self._f_dofs]]))
-        res = float(np.linalg.norm(r[free])) / (f_norm if f_norm > 0 else 1.0)
-        if not np.all(np.isfinite(u)):
-            res = np.inf
-        return (u, q[0::2], q[1::2], P), res
-
-    def _forces_fused(self, u: np.ndarray, k: np.ndarray, free: np.ndarray):
-        """The same as the sparse products, in one compiled pass (large specimens)."""
-        g = self._fused
-        qn, qt, r, r0 = g["kernel"](
-            u, self.u0, g["i"], g["j"], g["nx"], g["ny"], g["ai"], g["aj"], k[0::2], k[1::2]
-        )
-        P = float(r[self._load_dofs] @ self._load_sign)
-        f_norm = float(np.linalg.norm(r0[free]))
-        res = float(np.linalg.norm(r[free])) / (f_norm if f_norm > 0 else 1.0)
-        if not np.all(np.isfinite(u)):
-            res = np.inf
-        return (u, qn, qt, P), res
+        return self.forces(u, k, free)
 
     def _row_masks(self) -> tuple[np.ndarray, np.ndarray]:
         """(m,) bool each: normal row without stiffness; interface without any (or gone). With
@@ -367,19 +336,24 @@ class Engine:
         """What the linear algebra did (summary.json "numerics")."""
         sv = self.solver
         return {
-            "max_relative_residual": self.max_residual,
-            "max_energy_identity_error": self.max_energy_error,
+            "max_relative_residual": self.num.max_residual,
+            "max_energy_identity_error": self.num.max_energy_error,
             "initial_stiffness_over_plate": self._P0 / checks.plate_stiffness(self.spec),
-            "initial_condition_estimate": self.condition0,
+            "initial_condition_estimate": self.num.condition0,
             "regularized_solves": sv.regularized_solves,
             "factorizations": getattr(sv, "factorizations", len(self.history) + 1),
             "rank_one_updates": getattr(sv, "updates", 0),
             "mechanisms_pinned": int(getattr(sv, "pinned", 0)),
             "mechanisms_pinned_by_updates": int(getattr(sv, "pins_added", 0)),
-            "resolves": self.resolves,
-            "fresh_starts": self.fresh_starts,
-            "solver_messages_captured": CAUGHT["messages"] - self._caught0,
+            "resolves": self.num.resolves,
+            "fresh_starts": self.num.fresh_starts,
+            "solver_messages_captured": CAUGHT["messages"] - self.num.caught0,
         }
+
+    @property
+    def P0(self) -> float:
+        """lbf/in: the initial secant stiffness P/w of the intact specimen."""
+        return self._P0
 
     @property
     def peak(self) -> tuple[float, float]:
@@ -446,7 +420,7 @@ class Engine:
         free = self.spec.free_mask(active, anchors)
         u = ReferenceSolver(self.B, self.u0).solve(k_rows, free, None)
         q = k_rows * (self.B @ u) * w
-        P = float((self.Bt @ q)[self._load_dofs] @ self._load_sign)
+        P = float((self.Bt @ q)[self.forces.load_dofs] @ self.forces.load_sign)
         Qn, Qt = q[0::2], q[1::2]
         ratio = np.where(cracked | gone, 0.0, Qn / self.spec.strength)
         return State(

@@ -266,13 +266,13 @@ def check(case: Case, engine: str = "auto") -> dict[str, Any]:
     ]
     err = max((d / p for d, p in diffs), default=0.0)
     # and per unit w against the initial secant stiffness P0 (what the solve computes)
-    P0 = ref_e._P0
+    P0 = ref_e.P0
     err_secant = max((d / ref[k].w / P0 for k, (d, _) in enumerate(diffs)), default=0.0)
     err_peak = max((d / P_max for d, _ in diffs), default=0.0)
     sample = sorted({1, max(1, n // 2), n}) if n else []
     res = max((residual(ref_e, k) for k in sample), default=0.0)
     finite = all(np.isfinite([e.w, e.P_peak, e.P_after, e.W_f]).all() for e in fast)
-    res = max(res, fast_e.max_residual)  # every state of the fast run is checked too
+    res = max(res, fast_e.num.max_residual)  # every state of the fast run is checked too
     same_length = len(ref) == len(fast) or (case.ref_events is not None and len(ref) == n)
     ok = first is None and same_length and min(err_peak, err_secant) < 1e-9
     ok = ok and res < 1e-8 and finite

@@ -1,0 +1,118 @@
+"""The forces of one solved state: interface forces, the load P and the equilibrium residual.
+
+``ForcePass`` is built once per specimen from the kinematic matrix B and the prescribed unit
+field u0 (w = 1). For a displacement u and row stiffness k it gives the interface forces
+q = k B u, the nodal forces r = B^T q (reactions on the prescribed DOFs, the residual on the
+free ones), the load P (the reactions on the loaded DOFs times their signs) and the relative
+residual ||r_F|| / ||f_F|| with f = -K_FP u_P. Large specimens (more than ``COMPILED_ABOVE``
+interfaces) do it in one compiled pass over the interfaces (kernels.py), tested equal to the
+sparse products.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import csr_matrix
+
+from ..model.specimen import Specimen
+
+#: specimens with more interfaces than this compute the forces in one compiled pass
+COMPILED_ABOVE = 5000
+
+#: (u, Qn, Qt, P): u (3N,) for w = 1, Qn and Qt (m,) lbf per in of w, P lbf per in of w
+Solved = tuple[np.ndarray, np.ndarray, np.ndarray, float]
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """What the compiled pass reads per interface (contiguous arrays)."""
+
+    i: np.ndarray  # (m,) int: first particle
+    j: np.ndarray  # (m,) int: second particle
+    nx: np.ndarray  # (m,) normal, x
+    ny: np.ndarray  # (m,) normal, y
+    ai: np.ndarray  # (m,) in: distance from x_i to the interface center
+    aj: np.ndarray  # (m,) in: distance from x_j to the interface center
+
+
+@dataclass(frozen=True)
+class ForcePass:
+    B: csr_matrix  # (2m, 3N) kinematic matrix
+    Bt: csr_matrix  # (3N, 2m)
+    u0: np.ndarray  # (3N,) prescribed unit field (w = 1)
+    load_dofs: np.ndarray  # (L,) int: loaded DOFs
+    load_sign: np.ndarray  # (L,) +-1: their signs in P
+    Bu0: np.ndarray  # (2m,) B u0
+    top_rows: np.ndarray  # rows of B that see the prescribed field
+    f_dofs: np.ndarray  # DOFs where f can be nonzero
+    Bt_top: csr_matrix  # B^T restricted to top_rows (rows f_dofs)
+    geometry: Geometry | None  # set: the compiled pass
+
+    @classmethod
+    def of(
+        cls,
+        spec: Specimen,
+        B: csr_matrix,
+        Bt: csr_matrix,
+        u0: np.ndarray,
+        compiled: bool | None = None,
+    ) -> ForcePass:
+        """``compiled``: None = above COMPILED_ABOVE interfaces."""
+        Bu0 = B @ u0
+        top_rows = np.flatnonzero(Bu0)
+        Bt_top = Bt[:, top_rows].tocsr()
+        f_dofs = np.flatnonzero(np.diff(Bt_top.indptr))
+        if compiled is None:
+            compiled = spec.m > COMPILED_ABOVE
+        geometry = None
+        if compiled:
+            nid = spec.network_id
+            geometry = Geometry(
+                spec.i,
+                spec.j,
+                np.ascontiguousarray(spec.network.n[nid, 0]),
+                np.ascontiguousarray(spec.network.n[nid, 1]),
+                spec.network.a_i[nid],
+                spec.network.a_j[nid],
+            )
+        return cls(
+            B, Bt, u0, spec.loaded_dofs, spec.load_sign, Bu0, top_rows, f_dofs,
+            Bt_top[f_dofs], geometry,
+        )  # fmt: skip
+
+    def __call__(self, u: np.ndarray, k: np.ndarray, free: np.ndarray) -> tuple[Solved, float]:
+        """((u, Qn, Qt, P), relative residual) for w = 1; the residual is inf if u is not
+        finite."""
+        if self.geometry is not None:
+            return self.compiled(u, k, free)
+        return self.sparse(u, k, free)
+
+    def sparse(self, u: np.ndarray, k: np.ndarray, free: np.ndarray) -> tuple[Solved, float]:
+        q = k * (self.B @ u)
+        r = self.Bt @ q  # nodal forces: reactions on prescribed DOFs, residual on free ones
+        P = float(r[self.load_dofs] @ self.load_sign)
+        f = self.Bt_top @ (k[self.top_rows] * self.Bu0[self.top_rows])
+        f_norm = float(np.linalg.norm(f[free[self.f_dofs]]))
+        return (u, q[0::2], q[1::2], P), self._residual(u, r, free, f_norm)
+
+    def compiled(self, u: np.ndarray, k: np.ndarray, free: np.ndarray) -> tuple[Solved, float]:
+        """The same numbers as ``sparse``, in one compiled pass over the interfaces."""
+        from .kernels import interface_forces
+
+        g = self.geometry
+        if g is None:
+            raise ValueError("compiled pass: built without the interface geometry")
+        qn, qt, r, r0 = interface_forces(
+            u, self.u0, g.i, g.j, g.nx, g.ny, g.ai, g.aj, k[0::2], k[1::2]
+        )
+        P = float(r[self.load_dofs] @ self.load_sign)
+        f_norm = float(np.linalg.norm(r0[free]))
+        return (u, qn, qt, P), self._residual(u, r, free, f_norm)
+
+    @staticmethod
+    def _residual(u: np.ndarray, r: np.ndarray, free: np.ndarray, f_norm: float) -> float:
+        if not np.all(np.isfinite(u)):
+            return float("inf")
+        return float(np.linalg.norm(r[free])) / (f_norm if f_norm > 0 else 1.0)
