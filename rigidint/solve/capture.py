@@ -15,10 +15,12 @@ import tempfile
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import Any
 
 #: lines of solver messages caught so far in this process (read differences, not the value)
 CAUGHT = {"messages": 0}
 
+_fflush: Any
 try:
     _libc = ctypes.CDLL(None)
     _fflush = _libc.fflush

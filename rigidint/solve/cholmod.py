@@ -14,6 +14,8 @@ is checked by the engine; a failed check re-solves with the factor, then starts 
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from scipy.sparse import csc_matrix, csr_matrix
 
@@ -67,7 +69,7 @@ class CholmodSolver:
         self.factorizations = 0
         self.updates = 0
         self.pins_added = 0
-        self._factor = None
+        self._factor: Any = None  # the CHOLMOD factor, updated in place
         self._pins = None
         self._pin_free: np.ndarray | None = None
         self.extra: list[tuple[int, float]] = []

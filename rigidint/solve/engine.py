@@ -323,7 +323,8 @@ class Engine:
             self.finished, self.stop_reason = True, "stop_load_ratio"
         return ev
 
-    def _finish(self, reason: str) -> None:
+    def _finish(self, reason: str) -> Event | None:
+        """End the run; None, what ``step`` returns at the end."""
         self.finished, self.stop_reason = True, reason
         return None
 

@@ -101,8 +101,8 @@ def relative_residual(A, x: np.ndarray, b: np.ndarray) -> float:
 
 
 def robust_solve(A: csr_matrix, b: np.ndarray, lu=None) -> tuple[np.ndarray, bool]:
-    # the regularized system is positive definite: any factorization works; SuperLU is used
-    """Solve A x = b for symmetric PSD A; returns (x, regularized)."""
+    """Solve A x = b for symmetric PSD A; returns (x, regularized). The regularized system is
+    positive definite: any factorization works; SuperLU is used."""
     if lu is not None:
         try:
             x = lu.solve(b)
@@ -111,12 +111,13 @@ def robust_solve(A: csr_matrix, b: np.ndarray, lu=None) -> tuple[np.ndarray, boo
         except RuntimeError:
             pass
     d = A.diagonal()
-    scale = np.where(d > 0, d, d.max() if d.size and d.max() > 0 else 1.0)
+    top = float(d.max()) if d.size else 0.0
+    scale = np.where(d > 0, d, top if top > 0 else 1.0)
     lu_reg = factorize((A + diags(REGULARIZATION * scale)).tocsc())
     x = lu_reg.solve(b)
     for _ in range(50):
         res = b - A @ x
-        if np.linalg.norm(res) <= RESIDUAL_TOL * 1e-2 * max(np.linalg.norm(b), 1e-300):
+        if np.linalg.norm(res) <= RESIDUAL_TOL * 1e-2 * max(float(np.linalg.norm(b)), 1e-300):
             return x, True
         x = x + lu_reg.solve(res)
     if relative_residual(A, x, b) < RESIDUAL_TOL:

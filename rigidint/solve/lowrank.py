@@ -19,6 +19,8 @@ fails). The result is the reference engine's to rounding.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from scipy.sparse import csr_matrix
 
@@ -43,7 +45,7 @@ class LowRankSolver:
         self.factorizations = 0
         self.updates = 0
         self.pins_added = 0  # mechanisms created by cracks and pinned by an update
-        self._lu = None
+        self._lu: Any = None  # the cached factorization (fast_factorize)
         self._pins = None
         self._pin_free: np.ndarray | None = None
         self.extra: list[tuple[int, float]] = []
@@ -144,7 +146,7 @@ class LowRankSolver:
 
     def solve(self, k: np.ndarray, free: np.ndarray, changed: np.ndarray | None) -> np.ndarray:
         fresh = changed is None or self._lu is None
-        if not fresh and self.n_up + 2 * len(changed) > self.restart:
+        if changed is not None and not fresh and self.n_up + 2 * len(changed) > self.restart:
             # restart at the last solved state (its pins are complete: every crack since the
             # last fresh start went through the denominator test), then update as usual
             self._refactor(self.k, self.free, detect=False)

@@ -111,7 +111,7 @@ class Rigidity:
             rows[k] += int(np.count_nonzero(live)) + int(np.count_nonzero(live & ~cracked[e]))
         return rows
 
-    def _gram(self, ps: np.ndarray, cracked, gone, extra_bc) -> np.ndarray:
+    def _gram(self, ps: np.ndarray, cracked, gone, extra_bc) -> tuple[np.ndarray, np.ndarray]:
         lo, hi = self.inc_ptr[ps], self.inc_ptr[ps + 1]
         cnt = hi - lo
         sel = (

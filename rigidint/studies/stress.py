@@ -239,7 +239,7 @@ def residual(eng: Engine, k: int) -> float:
     up = u.copy()
     up[free] = 0
     f = -(K @ up)[free]
-    return float(np.linalg.norm(r) / max(np.linalg.norm(f), 1e-300))
+    return float(np.linalg.norm(r)) / max(float(np.linalg.norm(f)), 1e-300)
 
 
 def check(case: Case, engine: str = "auto") -> dict[str, Any]:
