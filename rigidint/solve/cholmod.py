@@ -14,6 +14,8 @@ is checked by the engine; a failed check re-solves with the factor, then starts 
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from scipy.sparse import csc_matrix, csr_matrix
 
@@ -67,7 +69,7 @@ class CholmodSolver:
         self.factorizations = 0
         self.updates = 0
         self.pins_added = 0
-        self._factor = None
+        self._factor: Any = None  # the CHOLMOD factor, updated in place
         self._pins = None
         self._pin_free: np.ndarray | None = None
         self.extra: list[tuple[int, float]] = []
@@ -76,17 +78,6 @@ class CholmodSolver:
     @property
     def pinned(self) -> int:
         return (0 if self._pins is None else len(self._pins.dofs)) + len(self.extra)
-
-    def _columns(self, rows: np.ndarray, scale: np.ndarray) -> csc_matrix:
-        """(n_free, len(rows)) CSC: scale * B_F[row]^T, built straight from B_F's CSR arrays."""
-        Bf = self.Bf
-        lo, hi = Bf.indptr[rows], Bf.indptr[rows + 1]
-        take = np.concatenate([np.arange(a, b) for a, b in zip(lo, hi, strict=True)])
-        data = Bf.data[take] * np.repeat(scale, hi - lo)
-        indptr = np.concatenate([[0], np.cumsum(hi - lo)])
-        C = csc_matrix((data, Bf.indices[take], indptr), shape=(Bf.shape[1], len(rows)))
-        C.has_sorted_indices = True
-        return C
 
     def _rhs(self, k: np.ndarray) -> np.ndarray:
         return -(self.Bt_top @ (k[self.top_rows] * self.Bu0[self.top_rows]))[self.f]
@@ -123,8 +114,7 @@ class CholmodSolver:
             sd = F(e)
             c = kappa / (1.0 + kappa * sd[d])
             self.x -= sd * (c * self.x[d])
-            with quiet():
-                F.update_inplace(csc_matrix(([np.sqrt(kappa)], ([d], [0])), shape=(len(e), 1)))
+            F.update_inplace(csc_matrix(([np.sqrt(kappa)], ([d], [0])), shape=(len(e), 1)))
             self.extra.append((d, kappa))
             self.pins_added += 1
             s = F(b)
@@ -136,11 +126,11 @@ class CholmodSolver:
         bx = float(vf @ self.x[pf])
         db = delta * beta
         self.x += s * (db - c * (bx + db * bs))
-        with quiet():
-            F.update_inplace(
-                self._columns(np.array([row]), np.array([np.sqrt(abs(delta))])),
-                subtract=delta < 0,
-            )
+        o = np.argsort(pf)
+        C = csc_matrix(
+            (vf[o] * np.sqrt(abs(delta)), pf[o], np.array([0, len(pf)])), shape=(len(self.f), 1)
+        )
+        F.update_inplace(C, subtract=delta < 0)
         self.updates += 1
         return True
 

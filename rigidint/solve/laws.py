@@ -302,6 +302,7 @@ class LawState:
             k_old = k[rows].copy()
             self.rows_of(es, k)
             diff = rows[k[rows] != k_old]
+            engine._sync_inv_k(diff)
             if len(diff):
                 self.log[-1] = (
                     np.concatenate([self.log[-1][0], diff]),

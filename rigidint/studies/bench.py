@@ -49,26 +49,23 @@ def generated_scene(n: int):
 
 def solve_time(eng: Engine, repeat: int = 5) -> float:
     """Seconds for one solve with the factor of the current state (median), with the fastest
-    factorization the engine uses (CHOLMOD simplicial where present, else cholespy)."""
-    from ..solve.assembly import row_stiffness, stiffness
+    factorization the engine uses (CHOLMOD simplicial where present, else cholespy), its
+    mechanisms pinned as the engine pins them."""
+    from ..solve.assembly import row_stiffness
+    from ..solve.linalg import pinned_solve
 
-    K = stiffness(eng.B, row_stiffness(eng.spec, eng.cracked, eng.gone))
-    f = np.flatnonzero(eng._free())
-    A = K[f][:, f]
+    k = row_stiffness(eng.spec, eng.cracked, eng.gone)
+    free = eng._free()
     if eng.solver.name == "cholmod":
-        from sksparse.cholmod import cholesky
-
-        F = cholesky(A.tocsc(), mode="simplicial")
-
-        def solve(rhs):
-            return F(rhs)
+        from ..solve.cholmod import _cholmod_factor as factor
     else:
-        solve = fast_factorize(A).solve
-    b = np.random.default_rng(0).normal(size=len(f))
+        factor = fast_factorize
+    _, _, lu = pinned_solve(eng.B, eng.Bt, eng.u0, k, free, factor=factor)
+    b = np.random.default_rng(0).normal(size=int(free.sum()))
     ts = []
     for _ in range(repeat):
         t = time.perf_counter()
-        solve(b)
+        lu.solve(b)
         ts.append(time.perf_counter() - t)
     return statistics.median(ts)
 
@@ -94,16 +91,13 @@ def compare(ref, other) -> dict[str, Any]:
     return {"events_compared": n, "first_differing_event": first_diff, "max_rel_err_P_peak": err}
 
 
-def low_coordination_specimen(n: int = 2900, seed: int = 0):
-    """The low-coordination packing of issue 10: ``n`` relaxed random points, polydisperse discs
-    grown to near contact (studies.stress.relaxed_points), beta 1.3, a notch a quarter of the
-    width deep; mechanisms from the start (about 8 % pruned, a dozen pinned modes)."""
-    from ..model.network import build_network
-    from ..model.specimen import Material, Notch, build_specimen
-    from .stress import relaxed_points
+def low_coordination_specimen():
+    """The low-coordination packing of issue 10: 2,900 relaxed random points, polydisperse discs
+    grown to near contact, beta 1.3, a notch a quarter of the width deep; mechanisms from the
+    start (about 8 % pruned, a dozen pinned modes; studies.stress.low_coordination)."""
+    from .stress import low_coordination
 
-    p = relaxed_points(n, seed, (0.005, 0.03))
-    return build_specimen(p, build_network(p, 1.3), Material(), Notch(p.width / 4))
+    return low_coordination(2900, 0)
 
 
 #: (label, builder, exact events, reference events): specimens built in code, not from a scene
