@@ -22,6 +22,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import msgspec
 import viser
@@ -71,11 +72,13 @@ class WsClient:
 
     def _run(self) -> None:
         import websockets
+        from websockets.typing import Subprotocol
 
         async def main() -> None:
             proto = f"viser-v{viser.__version__}"
             url = f"ws://127.0.0.1:{self.port}/"
-            async with websockets.connect(url, subprotocols=[proto], max_size=None) as ws:
+            subprotocols = [Subprotocol(proto)]
+            async with websockets.connect(url, subprotocols=subprotocols, max_size=None) as ws:
                 cam = {
                     "type": "ViewerCameraMessage",
                     "wxyz": [1.0, 0.0, 0.0, 0.0],
@@ -194,7 +197,7 @@ def measure_browser(changes: int) -> None:
             page.get_by_role("button", name="Reset", exact=True).click()
             s.wait_idle(10)
             # each control: change -> new status on screen + 2 animation frames
-            boxes = {
+            boxes: dict[str, tuple[Any, list[Any]]] = {
                 "beta": (v.panel.inputs["interfaces.beta"], [1.21 + 0.01 * k for k in range(40)]),
                 "notch": (v.panel.inputs["notch.depth"], [2.0, 3.0, 4.5, 5.0] * 10),
                 "seed": (v.panel.seed, [str(k) for k in range(1, 41)]),

@@ -234,12 +234,20 @@ class Panel:
     def _wire(self) -> None:
         s = self.session
         v = self.viewer
-        self.run.on_click(lambda e: v.allowed(e) and s.run())
-        self.pause.on_click(lambda e: v.allowed(e) and s.pause())
-        self.step.on_click(lambda e: v.allowed(e) and s.step())
-        self.step_back.on_click(lambda e: v.allowed(e) and s.step_back())
-        self.reset.on_click(lambda e: v.allowed(e) and s.reset())
-        self.clear_ghosts.on_click(lambda e: v.allowed(e) and s.clear_ghosts())
+
+        def allowed(command: Callable[[], None]) -> Callable[[Any], None]:
+            def click(e: Any) -> None:
+                if v.allowed(e):
+                    command()
+
+            return click
+
+        self.run.on_click(allowed(s.run))
+        self.pause.on_click(allowed(s.pause))
+        self.step.on_click(allowed(s.step))
+        self.step_back.on_click(allowed(s.step_back))
+        self.reset.on_click(allowed(s.reset))
+        self.clear_ghosts.on_click(allowed(s.clear_ghosts))
         self.clear_selection.on_click(lambda e: v.select(None))
         self.reset_view.on_click(lambda e: v.view.fit_camera())
 

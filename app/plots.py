@@ -79,7 +79,7 @@ def curve_data(frame: Frame, u: Units) -> tuple[tuple[np.ndarray, ...], float, f
     k = frame.shown
     idx = [0] if k == 0 else [2 * k - 1, 2 * k]
     mark[idx] = P[idx]
-    ghost_xy = []
+    ghost_xy: list[tuple[np.ndarray | None, np.ndarray | None]] = []
     for g in _slots(frame.ghosts):
         if g is None:
             ghost_xy.append((None, None))
@@ -97,7 +97,7 @@ def energy_data(frame: Frame, u: Units) -> tuple[tuple[np.ndarray, ...], float, 
     rel = np.array([0.0] + [ev.energy_released for ev in h]) * u.energy_f
     mark = np.full_like(Wf, np.nan)
     mark[frame.shown] = Wf[frame.shown]
-    ghost_xy = []
+    ghost_xy: list[tuple[np.ndarray | None, np.ndarray | None]] = []
     for g in _slots(frame.ghosts):
         if g is None:
             ghost_xy.append((None, None))

@@ -335,8 +335,7 @@ class Session:
                 dirty = False
                 continue
             if running and sim.finished and self._following():
-                self._restart(self._scene)  # Run at the end: replay from event 0
-                sim = self._sim
+                sim = self._restart(self._scene)  # Run at the end: replay from event 0
                 with self._cv:
                     self._shown = None
                 dirty = True
@@ -428,8 +427,10 @@ class Session:
         )
         del self._ghosts[:-GHOSTS]
 
-    def _restart(self, scene: Scene) -> None:
-        self._set(Simulation(scene, pipeline=self.pipeline))  # every stage cached: engine only
+    def _restart(self, scene: Scene) -> Simulation:
+        sim = Simulation(scene, pipeline=self.pipeline)  # every stage cached: engine only
+        self._set(sim)
+        return sim
 
     def _set(self, sim: Simulation) -> None:
         self._sim = sim
@@ -456,7 +457,7 @@ class Session:
             if len(self._cells) >= CELL_CACHE:
                 del self._cells[next(iter(self._cells))]  # the oldest
             self._cells[key] = (spec.packing, build_cells(spec))
-        return self._cells[key][1]  # type: ignore[return-value]
+        return self._cells[key][1]
 
     def _draw(self, sim: Simulation) -> None:
         spec = sim.specimen

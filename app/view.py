@@ -343,6 +343,8 @@ def unlit_glb(mesh: trimesh.Trimesh) -> bytes:
     unlit extension, which three.js reads, keeps the legend's colors on screen.
     """
     glb = mesh.export(file_type="glb")
+    if not isinstance(glb, bytes):
+        raise TypeError("trimesh: a GLB export is bytes")
     n = struct.unpack_from("<I", glb, 12)[0]
     doc = json.loads(glb[20 : 20 + n])
     doc["materials"] = [

@@ -9,6 +9,7 @@ SwiftShader draw before a pixel comparison.
 from __future__ import annotations
 
 import io
+import os
 import re
 import tempfile
 import time
@@ -29,7 +30,8 @@ import rigidint
 pytestmark = pytest.mark.browser
 
 HIDE_NOTICES = ".mantine-Notifications-root{display:none !important}"
-SCREENSHOT = Path(__file__).resolve().parent.parent / "docs" / "explorer.png"
+#: the docs picture is refreshed only on request: RIGIDINT_SCREENSHOT=docs/explorer.png pytest ...
+SCREENSHOT = os.environ.get("RIGIDINT_SCREENSHOT", "")
 SCENE = rigidint.load_scene(default_scene_name())
 
 
@@ -181,7 +183,7 @@ def check_picture(viewer) -> None:
     assert viewer.view.cracks.visible == bool(len(viewer.view._tail))
 
 
-def test_first_visit_every_path_and_reset_equals_a_fresh_server(browser, servers):
+def test_first_visit_every_path_and_reset_equals_a_fresh_server(browser, servers, tmp_path):
     srv = servers(speed=200.0)
     page, v = open_page(browser, srv)
     assert page.title() == SCENE.title
@@ -235,8 +237,9 @@ def test_first_visit_every_path_and_reset_equals_a_fresh_server(browser, servers
     v2.session.step(40)
     wait_status(page2, r"Event 40 of 40")
     settled_canvas(page2)
-    SCREENSHOT.parent.mkdir(exist_ok=True)
-    page2.screenshot(path=str(SCREENSHOT))
+    shot = Path(SCREENSHOT) if SCREENSHOT else tmp_path / "explorer.png"
+    page2.screenshot(path=str(shot))
+    assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_bad_values_in_every_box_then_step(browser, servers):
