@@ -358,6 +358,9 @@ class Session:
             if running and sim.finished:
                 with self._cv:
                     self._running = False  # the run is over: paused at its last event
+                    # not idle until that last event is drawn and published (wait_idle must
+                    # not wake on the draw's notify and read the info of the frame before)
+                    self._done = min(self._done, seq - 1)
                 dirty = True
             now = time.perf_counter()
             live = running and not sim.finished
