@@ -280,7 +280,7 @@ def serve(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from rigidint.cli.serve import add_arguments
+    from rigidint.cli.serve import add_arguments, check_host
 
     ap = argparse.ArgumentParser(
         prog="python -m rigidint_app", description="rigidint browser explorer"
@@ -288,7 +288,8 @@ def main(argv: list[str] | None = None) -> int:
     add_arguments(ap)
     args = ap.parse_args(argv)
     try:
+        check_host(args.host)
         return serve(args)
     except RigidintError as e:
-        print(f"rigidint: error: {e}", flush=True)
+        print(f"rigidint: error: {e}", file=sys.stderr, flush=True)
         return 2

@@ -256,3 +256,23 @@ def test_warnings_of_a_successful_run_are_one_line(tmp_path, capsys, monkeypatch
     rc, _, err = cli([*argv, "--out", str(tmp_path / "o")], capsys)
     assert rc == 0
     assert err == "rigidint: warning: overflow encountered in scalar power (and 1 more)\n"
+
+
+@pytest.mark.parametrize(
+    "args, names",
+    [
+        (["--port", "99999"], "--port"),
+        (["--port", "-5"], "--port"),
+        (["--host", "nosuchhost.invalid", "--port", "0"], "--host"),
+        (["--host", "256.1.1.1", "--port", "0"], "--host"),
+    ],
+)
+def test_serve_refuses_a_bad_port_or_host_in_one_line(args, names):
+    out = subprocess.run(
+        [sys.executable, "-m", "rigidint", "serve", "paper1987", *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 2
+    assert out.stderr.count("\n") == 1 and names in out.stderr and "Traceback" not in out.stderr

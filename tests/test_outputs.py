@@ -202,3 +202,33 @@ def test_report_and_run_share_the_contract(tmp_path):
     (out / "fig3a.png").write_bytes(b"png")
     assert cli("run", SCENE, "--out", str(out), *SHORT)[0] == 0
     assert not (out / "fig3a.png").exists()
+
+
+def test_missing_parent_folders_are_made_and_removed_again_when_nothing_is_written(tmp_path):
+    rc, _, err = cli("run", SCENE, "--out", str(tmp_path / "a" / "b" / "run"), *SHORT)
+    assert rc == 0, err
+    assert (tmp_path / "a" / "b" / "run" / "events.csv").exists()
+    # a run that fails writes nothing, and leaves none of the folders it made for --out
+    rc, _, err = cli(
+        "run",
+        "paper1987",
+        "--out",
+        str(tmp_path / "x" / "y" / "run"),
+        "--set",
+        "interfaces.beta=16",
+    )
+    assert rc == 2 and err.count("\n") == 1 and "interfaces.beta" in err
+    assert not (tmp_path / "x").exists()
+
+
+def test_json_outputs_are_strict_where_a_quantity_is_undefined(tmp_path):
+    outputs.write_json(
+        tmp_path / "r.json",
+        {"a": float("nan"), "b": [float("inf"), 1.5], "c": outputs.np.float64("nan")},
+    )
+    text = (tmp_path / "r.json").read_text()
+
+    def refuse(name):
+        raise ValueError(name)
+
+    assert json.loads(text, parse_constant=refuse) == {"a": None, "b": [None, 1.5], "c": None}

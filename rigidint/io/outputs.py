@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import errno
 import json
+import math
 import os
 import secrets
 import shutil
@@ -78,9 +79,25 @@ def write_events(path: Path, events: Iterable[Event]) -> None:
 
 
 def write_json(path: Path, data: dict[str, Any]) -> None:
+    """Strict JSON: a NaN or an infinity (a quantity that is undefined here) is written null."""
     with open(path, "w") as fh:
-        json.dump(data, fh, indent=2, sort_keys=False, default=_json_default)
+        json.dump(_finite(data), fh, indent=2, sort_keys=False, allow_nan=False)
         fh.write("\n")
+
+
+def _finite(o: Any) -> Any:
+    """``o`` with numpy values as Python ones and non-finite floats as None, recursively."""
+    if isinstance(o, dict):
+        return {k: _finite(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_finite(v) for v in o]
+    if isinstance(o, np.bool_):
+        return bool(o)
+    if isinstance(o, (np.ndarray, np.integer, np.floating)):
+        return _finite(_json_default(o))
+    if isinstance(o, float) and not math.isfinite(o):
+        return None
+    return o
 
 
 def _json_default(o: Any) -> Any:
@@ -179,8 +196,10 @@ class OutputDir:
         parent = self.target.parent
         if os.path.lexists(self.target) and not self.target.is_dir():
             raise RigidintError(f"--out: {out} exists and is not a directory")
+        #: folders above ``out`` that this run created (removed again if it writes nothing)
+        self._made: list[Path] = []
         if not parent.is_dir():
-            raise RigidintError(f"--out: the parent folder {parent} does not exist")
+            self._make_parents(parent)
         self._clean_stale()
         exists = self.target.is_dir()
         if exists:
@@ -302,3 +321,28 @@ class OutputDir:
 
     def discard(self) -> None:
         shutil.rmtree(self.tmp, ignore_errors=True)
+        for d in reversed(self._made):  # the folders made for out, innermost first, if empty
+            try:
+                d.rmdir()
+            except OSError:
+                break
+        self._made = []
+
+    def _make_parents(self, parent: Path) -> None:
+        """Create the missing folders above ``out`` (as ``mkdir -p``), remembering which."""
+        missing = []
+        d = parent
+        while not d.exists():
+            missing.append(d)
+            d = d.parent
+        if not d.is_dir():
+            raise RigidintError(f"--out: {d} is not a folder")
+        try:
+            for m in reversed(missing):
+                m.mkdir()
+                self._made.append(m)
+        except OSError as e:
+            self.discard()
+            raise RigidintError(
+                f"--out: cannot create {e.filename or parent}: {e.strerror or e}"
+            ) from None
