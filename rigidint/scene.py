@@ -8,6 +8,7 @@ and the outputs. ``load_scene`` validates types, ranges and unknown keys once, w
 from __future__ import annotations
 
 import math
+import os
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -18,6 +19,9 @@ from .io.files import MAX_SCENE_BYTES, read_text
 from .solve.names import ENGINES
 
 _NUM = (int, float)
+#: lbf/in: the largest fracture energy accepted (concrete's is about 0.5 lbf/in, 100 J/m2;
+#: far above, the sawtooth's first tooth already leaves the interface without stiffness)
+G_F_MAX = 1e3
 
 # table -> key -> (allowed python types, default); "auto" is allowed where str is listed
 SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], Any]]] = {
@@ -145,6 +149,11 @@ def gallery() -> dict[str, Path]:
 def scene_file(name_or_path: str | Path) -> Path:
     """A scene's file: an existing path as given, else a packaged scene by name ("paper1987")."""
     p = Path(name_or_path)
+    if not os.path.lexists(p) and p.suffix == ".toml" and p.stem in gallery():
+        raise RigidintError(
+            f"scene: {name_or_path} does not exist; the packaged scene of that name is "
+            f"used by its name: {p.stem}"
+        )
     if p.exists() or p.suffix or len(p.parts) > 1:
         return p
     found = gallery().get(str(name_or_path))
@@ -438,6 +447,11 @@ def _check_law(i: dict[str, Any]) -> None:
     for key in ("G_F", "cohesion", "friction"):
         if i[key] < 0:
             raise RigidintError(f"interfaces.{key}: must be >= 0, got {i[key]}")
+    if i["G_F"] > G_F_MAX:
+        raise RigidintError(
+            f"interfaces.G_F: must be at most {G_F_MAX:g} lbf/in (concrete: about 0.5), got "
+            f"{i['G_F']:g}"
+        )
     if i["softening"] != "brittle" and not i["G_F"] > 0:
         raise RigidintError(
             f"interfaces.G_F: softening = {i['softening']!r} needs a fracture energy G_F > 0 "

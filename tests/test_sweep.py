@@ -364,3 +364,12 @@ def test_the_seed_grammar_is_one_for_sweep_and_report():
                       ("3:", "not a seed"), ("-2:2", "must be >= 0")]:  # fmt: skip
         with pytest.raises(RigidintError, match=what):
             seeds.parse_seeds(bad)
+
+
+def test_a_bad_value_in_a_set_list_is_refused_before_any_work(tmp_path, capsys):
+    out = tmp_path / "sw"
+    argv = ["sweep", str(SCENE), "--seeds", "0:2", "--out", str(out), "--workers", "1"]
+    assert cli_main([*argv, "--set", "interfaces.beta=1.2,foo"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "interfaces.beta" in err
+    assert not out.exists()

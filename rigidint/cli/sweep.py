@@ -72,6 +72,17 @@ def make_plan(args: argparse.Namespace) -> Plan:
             f"--seeds: the particles come from a file ({plan.scene['particles']['file']}), so "
             f"the {len(plan.seeds)} seeds would repeat one realization; give one seed"
         )
+    # every combination of values is a valid scene (types, ranges), checked before any work:
+    # only what depends on the seed (the packing) can still fail in a task
+    seen = set()
+    for params, _ in plan.tasks():
+        key = tuple(map(repr, params.values()))
+        if key not in seen:
+            seen.add(key)
+            try:
+                plan.scene.with_values(**params)
+            except RigidintError as e:
+                raise RigidintError(f"--set: {e}") from None
     return plan
 
 

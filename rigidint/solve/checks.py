@@ -56,11 +56,20 @@ def check_carries(P0: float, spec) -> None:
     interface (a mechanism on the load path)."""
     scale = plate_stiffness(spec)
     if not (np.isfinite(P0) and P0 > CARRY_TOL * scale):
+        notch = spec.notch
+        across = spec.packing.height if notch.edge == "bottom" else spec.packing.width
+        # the parameters that make a load path: the notch first where it cuts most of the way
+        if notch.depth > 0.5 * across:
+            remedy = (
+                f"notch.depth = {notch.depth:g} in cuts {notch.depth / across:.0%} of the "
+                "specimen: make it shallower, or raise interfaces.beta"
+            )
+        else:
+            remedy = "raise interfaces.beta, or pack the particles denser (particles.gap)"
         raise RigidintError(
-            f"specimen: carries (almost) nothing: its initial stiffness P/w = {P0:.3g} lbf/in is "
-            f"{abs(P0) / scale:.1g} of E*t*width/height (its load path is a mechanism: the top "
-            "moves without deforming any interface); raise interfaces.beta, pack the particles "
-            "denser or make the notch shallower"
+            f"specimen: carries (almost) nothing: its initial stiffness P/w is "
+            f"{abs(P0) / scale:.1g} of E*t*width/height, roundoff through a mechanism (the top "
+            f"moves without deforming any interface); {remedy}"
         )
 
 

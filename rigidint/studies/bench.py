@@ -228,25 +228,35 @@ def plot(results, path: Path) -> None:
 
 
 def run_benchmark(wanted: list[str], out: Path, repeat: int = 3, big: bool = False) -> list:
-    """Benchmark the sizes in ``wanted`` and write bench.json, bench.md, bench.png to ``out``."""
+    """Benchmark the sizes in ``wanted`` and write bench.json, bench.md, bench.png to ``out``;
+    each size's rows go to stderr as it finishes, the whole table to stdout at the end."""
+    import sys
+
     sizes = SIZES + (BIG if big else [])
     if big and "100k" not in wanted:
         wanted.append("100k")
     out.mkdir(parents=True, exist_ok=True)
+    if "cholmod" not in available_engines():
+        print(
+            "bench: the cholmod engine is not measured (scikit-sparse is not installed)",
+            file=sys.stderr,
+        )
     results = []
+
+    def done(result) -> None:
+        results.append(result)
+        rows = table([result]).splitlines()[2:]  # without the header
+        print("\n".join(rows), file=sys.stderr, flush=True)
+
     if "paper" in wanted:
-        scene = load_scene("paper1987")
-        results.append(bench_size("paper", scene, 10_000, 10_000, repeat))
-        print(table(results[-1:]), flush=True)
+        done(bench_size("paper", load_scene("paper1987"), 10_000, 10_000, repeat))
     for label, n, n_exact, n_ref in sizes:
         if label in wanted:
-            results.append(bench_size(label, generated_scene(n), n_exact, n_ref, repeat))
-            print(table(results[-1:]).splitlines()[-4:], sep="\n", flush=True)
+            done(bench_size(label, generated_scene(n), n_exact, n_ref, repeat))
         if label == "3k":
             for blabel, builder, b_exact, b_ref in BUILT:
                 if blabel in wanted:
-                    results.append(bench_size(blabel, builder, b_exact, b_ref, repeat))
-                    print(table(results[-1:]).splitlines()[-4:], sep="\n", flush=True)
+                    done(bench_size(blabel, builder, b_exact, b_ref, repeat))
     (out / "bench.json").write_text(json.dumps(results, indent=2))
     (out / "bench.md").write_text(table(results) + "\n")
     plot(results, out / "bench.png")
