@@ -135,16 +135,16 @@ def test_resume_after_an_interruption_computes_only_the_missing_tasks(cluster, t
 
 
 def test_a_failing_realization_is_recorded_and_the_others_go_on(tmp_path, capsys):
+    # a value that is a valid scene but whose packing fails (the discs do not fit) is a failed
+    # realization; a value that is no valid scene at all is refused before any work (below)
     out = tmp_path / "sw"
     argv = [
         "sweep",
         str(SCENE),
         "--seeds",
-        "0",
+        "0,1",
         "--set",
         "specimen.width=auto,5",
-        "--set",
-        "interfaces.beta=1.2,0.9",
         "--set",
         "run.max_events=3",
         "--workers",
@@ -153,15 +153,14 @@ def test_a_failing_realization_is_recorded_and_the_others_go_on(tmp_path, capsys
         str(out),
     ]
     assert cli_main(argv) == 1  # on its own LocalCluster
-    rows = {(r["specimen.width"], r["interfaces.beta"]): r for r in rows_of(out)}
-    assert set(rows) == {("auto", "1.2"), ("auto", "0.9"), ("5.0", "1.2"), ("5.0", "0.9")}
-    assert rows["auto", "1.2"]["status"] == "ok" and rows["auto", "1.2"]["error"] == ""
-    assert rows["auto", "0.9"]["status"] == "error"
-    assert rows["auto", "0.9"]["error"] == "interfaces.beta: must be > 1, got 0.9"
-    assert rows["5.0", "1.2"]["status"] == "error"
-    assert "the discs do not fit" in rows["5.0", "1.2"]["error"]
-    assert rows["5.0", "1.2"]["P_peak"] == ""
-    assert "3 failed" in capsys.readouterr().out
+    rows = {(r["specimen.width"], r["seed"]): r for r in rows_of(out)}
+    assert set(rows) == {("auto", "0"), ("auto", "1"), ("5.0", "0"), ("5.0", "1")}
+    for seed in ("0", "1"):
+        assert rows["auto", seed]["status"] == "ok" and rows["auto", seed]["error"] == ""
+        assert rows["5.0", seed]["status"] == "error"
+        assert "the discs do not fit" in rows["5.0", seed]["error"]
+        assert rows["5.0", seed]["P_peak"] == ""
+    assert "2 failed" in capsys.readouterr().out
 
 
 def test_errors_are_skipped_on_resume_unless_retried(cluster, tmp_path):

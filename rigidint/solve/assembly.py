@@ -48,3 +48,15 @@ def row_stiffness(spec: Specimen, cracked: np.ndarray, gone: np.ndarray) -> np.n
 def stiffness(B: csr_matrix, k: np.ndarray) -> csr_matrix:
     """(3N, 3N) K = B^T diag(k) B, symmetric positive semi-definite."""
     return (B.T @ diags(k) @ B).tocsr()
+
+
+def free_system(
+    B: csr_matrix, Bt: csr_matrix, u0: np.ndarray, k: np.ndarray, free: np.ndarray
+) -> tuple[np.ndarray, csr_matrix, np.ndarray]:
+    """The linear system of the free DOFs for the prescribed field u0: (f, K_FF, b) with f the
+    free DOF indices, K_FF = (B^T diag(k) B)[f, f] and b = -K_FP u_P = -(K u0)[f]. The one
+    place where K_FF is assembled (the reference, the fresh factorizations of the fast engines
+    and the regularized solve all come here)."""
+    K = (Bt @ diags(k) @ B).tocsr()
+    f = np.flatnonzero(free)
+    return f, K[f][:, f].tocsr(), -(K[f] @ u0)

@@ -23,6 +23,7 @@ from scipy.sparse import csc_matrix, csr_matrix, diags
 from scipy.sparse.linalg import splu
 
 from ..errors import RigidintError
+from .assembly import free_system
 from .capture import quiet
 from .mechanisms import Pins, find_pins
 
@@ -134,19 +135,17 @@ def assembled_solve(B, Bt, u0, k, free, direct: bool = True) -> tuple[np.ndarray
     ``direct``: try a plain factorization first (the reference engine); else go straight to the
     regularized, refined solve (a state that failed its residual check elsewhere).
     """
-    K = (Bt @ diags(k) @ B).tocsr()
-    f = np.flatnonzero(free)
+    f, Kff, b = free_system(B, Bt, u0, k, free)
     u = u0.copy()
     if not len(f):
         return u, False
-    Kff = K[f][:, f]
     lu = None
     if direct:
         try:
             lu = factorize(Kff.tocsc())
         except RuntimeError:
             lu = None
-    u[f], reg = robust_solve(Kff, -(K[f] @ u0), lu)
+    u[f], reg = robust_solve(Kff, b, lu)
     return u, reg
 
 
@@ -168,13 +167,10 @@ def pinned_solve(
     runs on the matrix with them, so mechanisms added since are pinned too. ``detect=False``
     with ``pins``: the caller knows the pins cover every mechanism of this state (the same state
     was factorized or updated definite before); the step runs only if the factorization fails."""
-    K = (Bt @ diags(k) @ B).tocsr()
-    f = np.flatnonzero(free)
+    f, Kff, b = free_system(B, Bt, u0, k, free)
     u = u0.copy()
     if not len(f):
         return u, None, None
-    Kff = K[f][:, f].tocsr()
-    b = -(K[f] @ u0)
     base = Kff if pins is None else (Kff + pins.matrix(len(f))).tocsr()
     try:
         lu = factor(base)
