@@ -49,6 +49,17 @@ SLIDERS = (
     ("Fuller exponent q", "particles.q", 0.1, 1.5, 0.05),
 )
 FULLER_KEYS = ("particles.d_max", "particles.d_min", "particles.q")
+#: the "Material model" folder (issue 14's interface laws; they feed only the run stage, so a
+#: change re-runs the engine on the same specimen): sliders as above, and choices
+MATERIAL_SLIDERS = (
+    ("Fracture energy G_F (lbf/in, softening)", "interfaces.G_F", 0.0005, 0.5, 0.0005),
+    ("Cohesion c (psi, Mohr-Coulomb)", "interfaces.cohesion", 0.0, 2000.0, 10.0),
+    ("Friction tan(phi)", "interfaces.friction", 0.0, 1.5, 0.05),
+)
+MATERIAL_CHOICES = (
+    ("Tension softening", "interfaces.softening", ("brittle", "linear", "exponential")),
+    ("Shear failure", "interfaces.shear", ("elastic", "mohr_coulomb")),
+)
 
 
 def show_value(handle, value: Any) -> None:
@@ -181,6 +192,21 @@ class Panel:
                     disabled=key in FULLER_KEYS and p["gradation"] != "fuller",
                 )
             self.seed = gui.add_text("Seed (whole number)", initial_value=str(p["seed"]))
+        #: dropdowns of the material model, by scene key
+        self.choices: dict[str, Any] = {}
+        with gui.add_folder("Material model"):
+            for label, key, options in MATERIAL_CHOICES:
+                self.choices[key] = gui.add_dropdown(
+                    label, options=options, initial_value=scene.get(key)
+                )
+            for label, key, lo, hi, step in MATERIAL_SLIDERS:
+                self.inputs[key] = gui.add_slider(
+                    label,
+                    min=lo,
+                    max=hi,
+                    step=step,
+                    initial_value=min(hi, max(lo, scene.get(key))),
+                )
         with gui.add_folder("Selection"):
             self.selection = gui.add_markdown("Click a particle or an interface.")
             self.clear_selection = gui.add_button("Clear selection")
@@ -220,6 +246,7 @@ class Panel:
             self.event,
             self.gradation,
             *self.inputs.values(),
+            *self.choices.values(),
             self.seed,
             self.clear_ghosts,
         ]
@@ -265,8 +292,10 @@ class Panel:
                 self._event_touched = time.monotonic()
                 s.show(int(val))
 
-        for _label, key, lo, hi, _step in SLIDERS:
+        for _label, key, lo, hi, _step in SLIDERS + MATERIAL_SLIDERS:
             self._bind(self.inputs[key], key, lo, hi)
+        for _label, key, options in MATERIAL_CHOICES:
+            self._bind_choice(self.choices[key], key, options)
 
         @self.seed.on_update
         def _(e: viser.GuiEvent) -> None:
@@ -380,6 +409,17 @@ class Panel:
             if val is not None:
                 self._apply(e, {key: val}, handle, min(hi, max(lo, old)))
 
+    def _bind_choice(self, handle, key: str, options: tuple[str, ...]) -> None:
+        @handle.on_update
+        def _(e: viser.GuiEvent) -> None:
+            old = self.session.scene.get(key)
+            if handle.disabled or (e.client is not None and not self.viewer.allowed(e)):
+                return show_value(handle, old)
+            if handle.value not in options:
+                return self._refuse(e, handle, old, f"{handle.label}: {handle.value!r} unknown")
+            if handle.value != old:
+                self._apply(e, {key: handle.value}, handle, old)
+
     def _apply(self, e: viser.GuiEvent, changes: dict[str, Any], handle, back: Any) -> bool:
         """Ask for the changed scene; if the scene refuses it, tell that browser (only) and put
         ``handle`` back."""
@@ -461,6 +501,9 @@ class Panel:
                 show_value(h, val)
         if self.gradation.value != sc.get("particles.gradation"):
             show_value(self.gradation, sc.get("particles.gradation"))
+        for k, h in self.choices.items():
+            if h.value != sc.get(k):
+                show_value(h, sc.get(k))
         if self.seed.value != str(sc.get("particles.seed")):
             show_value(self.seed, str(sc.get("particles.seed")))
         fuller = sc.get("particles.gradation") == "fuller"

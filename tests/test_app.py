@@ -521,3 +521,23 @@ def test_serve_off_loopback_warns_and_prints_a_token():
     finally:
         if proc.poll() is None:
             proc.kill()
+
+
+def test_material_model_folder_reruns_only_the_engine(app):
+    """The interface laws (issue 14) feed only the run stage: a change re-runs the engine on the
+    same specimen, and the picture follows the new law."""
+    s, v = app.shared, app.viewer
+    s.step(5)
+    assert s.wait_idle(30)
+    runs = dict(s.info()["runs"])
+    v.panel.choices["interfaces.softening"].value = "linear"
+    assert s.wait_idle(30)
+    assert s.scene.get("interfaces.softening") == "linear"
+    assert s.info()["runs"] == runs  # no packing, network or specimen stage ran
+    v.panel.inputs["interfaces.G_F"].value = 0.05
+    assert s.wait_idle(30) and s.scene.get("interfaces.G_F") == 0.05
+    s.step(5)
+    assert_true_picture(app, 5)
+    v.panel.choices["interfaces.softening"].value = "plastic"  # not an option: refused
+    assert s.wait_idle(30) and s.scene.get("interfaces.softening") == "linear"
+    assert v.panel.choices["interfaces.softening"].value == "linear"
