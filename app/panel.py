@@ -182,15 +182,7 @@ class Panel:
             self.gradation = gui.add_dropdown(
                 "Gradation", options=("paper1987", "fuller"), initial_value=p["gradation"]
             )
-            for label, key, lo, hi, step in SLIDERS:
-                self.inputs[key] = gui.add_slider(
-                    label,
-                    min=lo,
-                    max=hi,
-                    step=step,
-                    initial_value=min(hi, max(lo, scene.get(key))),
-                    disabled=key in FULLER_KEYS and p["gradation"] != "fuller",
-                )
+            self._add_sliders(gui, scene, SLIDERS)
             self.seed = gui.add_text("Seed (whole number)", initial_value=str(p["seed"]))
         #: dropdowns of the material model, by scene key
         self.choices: dict[str, Any] = {}
@@ -199,14 +191,7 @@ class Panel:
                 self.choices[key] = gui.add_dropdown(
                     label, options=options, initial_value=scene.get(key)
                 )
-            for label, key, lo, hi, step in MATERIAL_SLIDERS:
-                self.inputs[key] = gui.add_slider(
-                    label,
-                    min=lo,
-                    max=hi,
-                    step=step,
-                    initial_value=min(hi, max(lo, scene.get(key))),
-                )
+            self._add_sliders(gui, scene, MATERIAL_SLIDERS)
         with gui.add_folder("Selection"):
             self.selection = gui.add_markdown("Click a particle or an interface.")
             self.clear_selection = gui.add_button("Clear selection")
@@ -234,6 +219,20 @@ class Panel:
         self._wire()
 
     # -- controls that change the run ----------------------------------------------------------
+    def _add_sliders(self, gui, scene, sliders) -> None:
+        """A slider per (label, key, min, max, step), showing the scene's value (clamped); the
+        Fuller-only ones disabled for another gradation."""
+        fuller = scene.get("particles.gradation") == "fuller"
+        for label, key, lo, hi, step in sliders:
+            self.inputs[key] = gui.add_slider(
+                label,
+                min=lo,
+                max=hi,
+                step=step,
+                initial_value=min(hi, max(lo, scene.get(key))),
+                disabled=key in FULLER_KEYS and not fuller,
+            )
+
     def controls(self) -> list:
         """The handles that change the run (disabled in a viewer that may only watch)."""
         return [
