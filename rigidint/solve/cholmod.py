@@ -21,7 +21,7 @@ from scipy.sparse import csc_matrix, csr_matrix
 
 from ..errors import RigidintError
 from .capture import quiet
-from .linalg import pinned_solve
+from .linalg import full_field, pinned_solve
 from .lowrank import DENOM_TOL
 
 try:
@@ -137,9 +137,7 @@ class CholmodSolver:
     def resolve(self) -> np.ndarray:
         """The current state again from the factor (after a failed check of an updated one)."""
         self.x = self._factor.solve(self._rhs(self.k))
-        u = self.u0.copy()
-        u[self.f] = self.x
-        return u
+        return full_field(self.u0, self.f, self.x)
 
     def solve(self, k: np.ndarray, free: np.ndarray, changed: np.ndarray | None) -> np.ndarray:
         # a changed free set always comes with changed=None (the engine's contract)
@@ -159,6 +157,4 @@ class CholmodSolver:
             if not fresh and not np.all(np.isfinite(self.x)):
                 fresh = True
         x = self._refactor(k, free) if fresh else self.x
-        u = self.u0.copy()
-        u[self.f] = x
-        return u
+        return full_field(self.u0, self.f, x)

@@ -101,6 +101,13 @@ def relative_residual(A, x: np.ndarray, b: np.ndarray) -> float:
     return float(np.linalg.norm(A @ x - b) / nb) if nb > 0 else float(np.linalg.norm(A @ x))
 
 
+def full_field(u0: np.ndarray, f: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """(3N,) the displacement: the prescribed field u0 with the free DOFs f set to x."""
+    u = u0.copy()
+    u[f] = x
+    return u
+
+
 def robust_solve(A: csr_matrix, b: np.ndarray, lu=None) -> tuple[np.ndarray, bool]:
     """Solve A x = b for symmetric PSD A; returns (x, regularized). The regularized system is
     positive definite: any factorization works; SuperLU is used."""

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 from scipy.sparse import csr_matrix
 
-from .linalg import fast_factorize, pinned_solve
+from .linalg import fast_factorize, full_field, pinned_solve
 from .mechanisms import NULL_TOL
 
 #: 1 + delta b^T A^-1 b below this: the crack would leave a mechanism, whose mode is s = A^-1 b
@@ -140,9 +140,7 @@ class LowRankSolver:
             S = self.S[:, : self.n_up]
             x -= S @ (self.c[: self.n_up] * (S.T @ rhs))
         self.x = x
-        u = self.u0.copy()
-        u[self.f] = x
-        return u
+        return full_field(self.u0, self.f, x)
 
     def solve(self, k: np.ndarray, free: np.ndarray, changed: np.ndarray | None) -> np.ndarray:
         fresh = changed is None or self._lu is None
@@ -162,6 +160,4 @@ class LowRankSolver:
             if not fresh and not np.all(np.isfinite(self.x)):
                 fresh = True
         x = self._refactor(k, free) if fresh else self.x
-        u = self.u0.copy()
-        u[self.f] = x
-        return u
+        return full_field(self.u0, self.f, x)
