@@ -105,7 +105,11 @@ class Guard:
             if isinstance(message, _messages.ViewerCameraMessage):
                 await original(client_id, message)
                 return
-            if not self.admit(client_id, message):
+            # the page's frame acknowledgements (rigidint_app.ack) count as camera messages
+            ack = isinstance(message, _messages.GuiUpdateMessage) and _is_ack(gui, message)
+            if ack and not self._bucket(client_id, True).take():
+                return
+            if not ack and not self.admit(client_id, message):
                 b = self._bucket(client_id, False)
                 now = time.monotonic()
                 if notify is not None and now - b.told > 5.0:
@@ -173,3 +177,10 @@ class Guard:
             _messages.GuiUpdateMessage(impl.uuid, {"value": impl.value})
         )
         return None
+
+
+def _is_ack(gui, message) -> bool:
+    from .ack import ACK_LABEL
+
+    handle = gui._gui_input_handle_from_uuid.get(message.uuid)
+    return handle is not None and handle.label == ACK_LABEL

@@ -51,13 +51,49 @@ def srgb_to_linear(rgb: np.ndarray) -> np.ndarray:
 class Cells:
     """All particle cells of a specimen, triangulated once (fans of the convex polygons)."""
 
-    vertices: np.ndarray  # (V, 2) float64, in (cells shrunk by CELL_INSET about their disc)
+    vertices: np.ndarray  # (V, 2) float64, in: the mesh (shrunk by CELL_INSET, arcs thinned)
     faces: np.ndarray  # (F, 3) int64: vertex ids
     owner: np.ndarray  # (V,) int64: particle id of each vertex
     polygons: list[np.ndarray]  # per particle (K, 2), in (empty (0, 2) when clipped away)
 
 
 CELL_INSET = 0.04  # the mesh draws each cell shrunk by this fraction: the gaps outline the cells
+#: the mesh keeps every corner of a cell (where chords meet the arc or each other) and every
+#: ARC_STEP-th point of its arcs (rigidint.model.cells samples a full circle at 48 points, so
+#: 4 gives 30 degree arcs): a software-rendered browser (SwiftShader, 4x MSAA) draws a frame's
+#: cells about twice as fast as with every point (measured: docs/explorer.md, Smoothness)
+ARC_STEP = 4
+CORNER_TURN = np.radians(12.0)  # a turn sharper than this is a corner (arc points turn 7.5 deg)
+
+
+def mesh_polygon_points(polys: list[np.ndarray]) -> list[np.ndarray]:
+    """Per polygon, the indices of its points the mesh keeps (all of a polygon under 3 kept)."""
+    lens = np.array([len(p) for p in polys], np.int64)
+    big = lens >= 3
+    if not big.any():
+        return [np.arange(k) for k in lens]
+    P = np.concatenate([p for p, b in zip(polys, big, strict=True) if b])
+    n = lens[big]
+    start = np.repeat(np.cumsum(n) - n, n)
+    local = np.arange(len(P)) - start
+    length = np.repeat(n, n)
+    prev = start + (local - 1) % length
+    nxt = start + (local + 1) % length
+    e1, e2 = P - P[prev], P[nxt] - P
+    turn = np.abs(np.arctan2(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0], np.sum(e1 * e2, axis=1)))
+    corner = turn > CORNER_TURN
+    reset = corner | (local == 0)
+    run = np.arange(len(P)) - np.maximum.accumulate(np.where(reset, np.arange(len(P)), 0))
+    keep = corner | (run % ARC_STEP == 0)
+    out, pos = [], 0
+    for k, b in zip(lens.tolist(), big.tolist(), strict=True):
+        if not b:
+            out.append(np.arange(k))
+            continue
+        idx = np.flatnonzero(keep[pos : pos + k])
+        out.append(idx if len(idx) >= 3 else np.arange(k))
+        pos += k
+    return out
 
 
 def build_cells(spec: Specimen) -> Cells:
@@ -65,11 +101,11 @@ def build_cells(spec: Specimen) -> Cells:
     x = spec.packing.x
     verts, faces, owner = [], [], []
     base = 0
-    for p, poly in enumerate(polys):
-        k = len(poly)
-        if k < 3:
+    for p, (poly, idx) in enumerate(zip(polys, mesh_polygon_points(polys), strict=True)):
+        k = len(idx)
+        if len(poly) < 3:
             continue
-        verts.append(x[p] + (1.0 - CELL_INSET) * (poly - x[p]))
+        verts.append(x[p] + (1.0 - CELL_INSET) * (poly[idx] - x[p]))
         owner.append(np.full(k, p))
         t = np.arange(1, k - 1)
         faces.append(np.column_stack([np.zeros(k - 2, int), t, t + 1]) + base)
@@ -93,9 +129,40 @@ def cell_classes(spec: Specimen, active: np.ndarray) -> np.ndarray:
     return cls
 
 
+#: a specimen whose cell mesh has more triangles than this is drawn as one picture of its cells
+#: instead (fuller_large: 70,000 triangles, one frame took SwiftShader 260 ms; the picture 80 ms)
+MESH_TRIANGLES = 12_000
+IMAGE_PX = 2048  # the picture's longer side, pixels
+IMAGE_GAP = (255, 255, 255)  # between the cells: the page's white, as around the mesh's cells
+
+
+def cell_image(cells: Cells, classes: np.ndarray, spec: Specimen, px: int = IMAGE_PX) -> np.ndarray:
+    """(h, w, 3) uint8 sRGB (a picture's colors reach the screen as given, unlike the mesh's
+    vertex colors): the cells (shrunk as in the mesh) filled with their class'
+    color on the gaps' white; row 0 is the specimen's bottom edge (y = 0), column 0 its left.
+    """
+    from PIL import Image, ImageDraw
+
+    W, H = spec.packing.width, spec.packing.height
+    s = px / max(W, H)
+    im = Image.new("RGB", (max(1, round(W * s)), max(1, round(H * s))), IMAGE_GAP)
+    draw = ImageDraw.Draw(im)
+    lut = {k: COLORS[k] for k in CLASSES}
+    x = spec.packing.x
+    for p, poly in enumerate(cells.polygons):
+        if len(poly) < 3:
+            continue
+        q = (x[p] + (1.0 - CELL_INSET) * (poly - x[p])) * s
+        draw.polygon([tuple(v) for v in q.tolist()], fill=lut[classes[p]])
+    return np.asarray(im)
+
+
+CLASSES = ("particle", "edge_particle", "left")
+
+
 def cell_vertex_colors(cells: Cells, classes: np.ndarray) -> np.ndarray:
     """(V, 4) uint8 linear RGBA for the vertices of ``cells``."""
-    lut = {k: srgb_to_linear(np.array(COLORS[k])) for k in ("particle", "edge_particle", "left")}
+    lut = {k: srgb_to_linear(np.array(COLORS[k])) for k in CLASSES}
     per_particle = np.array([lut[c] for c in classes], np.uint8).reshape(-1, 3)
     rgb = per_particle[cells.owner]
     return np.column_stack([rgb, np.full(len(rgb), 255, np.uint8)])

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import re
 import statistics
 import tempfile
 import threading
@@ -31,21 +32,27 @@ from .browser import launch
 from .explorer import build_app
 
 WATCH = """() => {
-  // the status is an HTML element whose content is replaced on each update: watch its parent
-  const p = [...document.querySelectorAll('p')].find(e => /\\d+ interfaces/.test(e.innerText));
-  const box = p.parentElement;
+  // the status (not a scene description that counts interfaces too) is an element whose
+  // content is replaced on each update, marked with the frame's number: watch its holder
+  const p = [...document.querySelectorAll('p')].find(e => /Event \\d+ of \\d+/.test(e.innerText));
+  const box = (p.closest('[data-rigidint-frame]') || p).parentElement;
+  const frame = () => { const f = box.querySelector('[data-rigidint-frame]');
+                        return f ? f.getAttribute('data-rigidint-frame') : null; };
   window.__times = []; window.__texts = []; window.__t0 = null; window.__t2 = null;
-  let last = box.innerText;
+  let last = box.innerText, lastFrame = frame();
   if (window.__obs) window.__obs.disconnect();
   window.__obs = new MutationObserver(() => {
     const t = performance.now();
-    const text = box.innerText;
-    if (text === last) return;
-    last = text;
-    window.__times.push(t); window.__texts.push(last);
-    if (window.__t0 !== null && window.__t2 === null)
+    const text = box.innerText, f = frame();
+    // a control's change is on screen with the first frame after it (its status text may be
+    // the same as before, e.g. a notch that cuts as many interfaces), two animation frames on
+    if (f !== lastFrame && window.__t0 !== null && window.__t2 === null)
       requestAnimationFrame(() => requestAnimationFrame(() => {
         window.__t2 = performance.now(); }));
+    lastFrame = f;
+    if (text === last) return;  // updates shown: distinct status texts
+    last = text;
+    window.__times.push(t); window.__texts.push(last);
   });
   window.__obs.observe(box, {childList: true, subtree: true, characterData: true});
 }"""
@@ -160,7 +167,7 @@ def measure_sessions(n: int) -> None:
 
 
 def _status_box(page):
-    return page.locator("p").filter(has_text=" interfaces").first
+    return page.locator("p").filter(has_text=re.compile(r"Event \d+ of \d+")).first
 
 
 def _page(pw, tmp, url: str, timeout: float = 60000):

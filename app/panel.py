@@ -22,6 +22,7 @@ from viser._messages import GuiUpdateMessage
 from rigidint.errors import RigidintError
 
 from . import export, plots
+from .ack import ACK_LABEL, ack_script_html, parse_ack, with_frame
 from .layers import BAND_LABELS, BAND_WIDTH, COLORS
 from .session import MAX_SPEED, Frame
 from .units import UNITS
@@ -118,7 +119,7 @@ def title_html(title: str, description: str) -> str:
         f'<div style="font-size:14px"><b style="font-size:16px">{html.escape(title)}</b>'
         f'<p style="margin:4px 0 0 0">{html.escape(description)}</p></div>'
         f'<img src="data:image/gif;base64,invalid" style="display:none" '
-        f"onerror=\"document.title='{js}'\">" + STYLE
+        f"onerror=\"document.title='{js}'\">" + ack_script_html() + STYLE
     )
 
 
@@ -216,6 +217,9 @@ class Panel:
                     hint="only this browser may change the run; the others watch",
                     disabled=not viewer.may_lock,
                 )
+        # the page types the number of each frame it has drawn here (and hides the box): the
+        # viewer sends the next frame only then (see rigidint_app.ack)
+        self.ack = gui.add_text(ACK_LABEL, initial_value="0")
         self._wire()
 
     # -- controls that change the run ----------------------------------------------------------
@@ -267,6 +271,12 @@ class Panel:
                     command()
 
             return click
+
+        @self.ack.on_update
+        def _(_) -> None:
+            k = parse_ack(self.ack.value)
+            if k is not None:
+                v.on_ack(k)
 
         self.run.on_click(allowed(s.run))
         self.pause.on_click(allowed(s.pause))
@@ -440,12 +450,13 @@ class Panel:
         return cb
 
     # -- from the worker ---------------------------------------------------------------------
-    def update(self, frame: Frame) -> None:
+    def update(self, frame: Frame, frame_id: int = 0) -> None:
+        """Show ``frame``; ``frame_id`` numbers it for the page's acknowledgement."""
         v = self.viewer
         u = v.units
         live = self.session.info()
         info = dict(frame.info, cracked_now=len(frame.cracked_now))
-        text = status_html(info, u, live.get("error", ""))
+        text = with_frame(status_html(info, u, live.get("error", "")), frame_id)
         if text != self._last.get("status"):
             self.status.content = text
             self._last["status"] = text

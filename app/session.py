@@ -546,14 +546,15 @@ class Session:
             self._cv.notify_all()
 
 
-FRAME_INTERFACES = 4000.0  # interfaces a browser redraws fps times a second at full rate
+FRAME_INTERFACES = 8000.0  # interfaces a browser redraws fps times a second at full rate
 MIN_FPS = 5.0
 
 
 def frame_rate(fps: float, m: int) -> float:
     """Frames per second for a specimen of m interfaces: ``fps`` up to FRAME_INTERFACES
     interfaces, then fewer (never under MIN_FPS), so that a software-rendered browser keeps up
-    with a large specimen instead of queueing frames (a 24k-interface scene: 5 /s)."""
+    with a large specimen (a 24k-interface scene: 10 /s; each browser also takes a frame only
+    when it has shown the one before, see rigidint_app.ack)."""
     return float(min(fps, max(MIN_FPS, fps * FRAME_INTERFACES / max(m, 1))))
 
 

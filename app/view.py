@@ -1,10 +1,11 @@
 """The top-down 2D view of one browser (or of the server, in tests): one node per layer, only
 changed layers are sent.
 
-Layers (z from the bottom up): a background plate (it catches clicks between cells), the
-particle cells (one trimesh with vertex colors: carrying, supported/loaded, left), the three
-force bands, the wavy cracks, the interfaces that crack at the shown event and the selection,
-the specimen frame (outline, support and loaded regions, notch).
+Layers (z from the bottom up): the particle cells (one trimesh with vertex colors: carrying,
+supported/loaded, left; the page's white shows in the gaps and outlines them; a large specimen's
+cells are one picture instead, see layers.MESH_TRIANGLES), the three force bands, the wavy
+cracks, the interfaces that crack at the shown event and the selection, the specimen frame
+(outline, support and loaded regions, notch).
 
 The browser rebuilds a line node's whole geometry on every update. Cracks only accumulate while
 a run goes on, so they are kept in chunks: full chunks stay as they are, only the newest (small)
@@ -29,6 +30,8 @@ from .inspect import Pick
 from .layers import (
     BAND_WIDTH,
     COLORS,
+    MESH_TRIANGLES,
+    cell_image,
     cell_vertex_colors,
     crack_segments,
     frame_segments,
@@ -36,10 +39,9 @@ from .layers import (
 )
 from .session import Frame
 
-Z_PLATE, Z_BANDS, Z_CRACKS, Z_NOW, Z_SEL, Z_FRAME = -0.02, 0.02, 0.03, 0.035, 0.038, 0.04
+Z_BANDS, Z_CRACKS, Z_NOW, Z_SEL, Z_FRAME = 0.02, 0.03, 0.035, 0.038, 0.04
 CRACK_CHUNK = 24  # cracks per frozen chunk node
 _EMPTY = np.zeros((1, 2, 3), np.float32)  # a degenerate stand-in for an empty layer
-PLATE_RGBA = (120, 120, 120, 255)  # linear: the gaps between cells read as cell outlines
 FIT_MARGIN = 1.06  # the fitted camera shows this much more than the specimen
 CAMERA_DISTANCE = 200.0  # in: looking straight down from far away (no orthographic camera)
 
@@ -77,8 +79,7 @@ class View:
         self._lines_key: list[bytes | None] = [None] * 3  # per force band
         self._size: tuple[float, float] | None = None
         self._aspect: float | None = None
-        self.cells: viser.GlbHandle | None = None
-        self.plate: viser.GlbHandle | None = None
+        self.cells: viser.GlbHandle | viser.ImageHandle | None = None
         self.bands = [
             sc.add_line_segments(
                 f"/bands/{k}",
@@ -171,15 +172,6 @@ class View:
                 )
             )
         W, H = p.width, p.height
-        plate_mesh = trimesh.Trimesh(
-            vertices=[[0, 0, Z_PLATE], [W, 0, Z_PLATE], [W, H, Z_PLATE], [0, H, Z_PLATE]],
-            faces=[[0, 1, 2], [0, 2, 3]],
-            vertex_colors=[PLATE_RGBA] * 4,
-            process=False,
-        )
-        plate = sc.add_glb("/plate", unlit_glb(plate_mesh), cast_shadow=False, receive_shadow=False)
-        self._clickable(plate)
-        self.plate = plate
         self.sent["frame"] += 1
         new_size = (W, H)
         if new_size != self._size:
@@ -249,6 +241,22 @@ class View:
             return
         self._cells_key = key
         cells = frame.cells
+        if len(cells.faces) > MESH_TRIANGLES:
+            p = frame.spec.packing
+            self.cells = self.target.scene.add_image(
+                "/cells",
+                cell_image(cells, classes, frame.spec),
+                p.width,
+                p.height,
+                format="png",
+                position=(p.width / 2, p.height / 2, 0.0),
+                cast_shadow=False,
+                receive_shadow=False,
+            )
+            self._clickable(self.cells)
+            self.drawn["classes"] = np.array(classes)
+            self.sent["cells"] += 1
+            return
         v = np.column_stack([cells.vertices, np.zeros(len(cells.vertices))])
         mesh = trimesh.Trimesh(
             vertices=v,

@@ -5,10 +5,12 @@ per browser."""
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable
 
 import viser
 
+from .ack import ACK_TIMEOUT_S, IN_FLIGHT
 from .inspect import Pick, describe, pick
 from .panel import Panel
 from .session import Frame, Session
@@ -36,6 +38,14 @@ class Viewer:
         self._lock = threading.Lock()
         self._selection: Pick | None = None
         self._sel_spec: object | None = None  # the specimen the selection belongs to
+        # flow control (rigidint_app.ack): frames sent and acknowledged by the page, the time
+        # of the last send, and the newest frame that waits for the acknowledgement
+        self.sent_frames = 0
+        self.acked = -1  # -1: this page never acknowledged (no script): every frame is sent
+        self._sent_t = 0.0
+        self._waiting: Frame | None = None
+        self._timer: threading.Timer | None = None
+        self.skipped = 0  # frames replaced by a newer one while waiting (tests, measurements)
         self.view = View(target, on_click=self.click)
         self.panel = Panel(self)
         if isinstance(target, viser.ClientHandle):
@@ -47,13 +57,63 @@ class Viewer:
         return self.target.client_id if isinstance(self.target, viser.ClientHandle) else None
 
     def on_frame(self, frame: Frame) -> None:
+        """Send ``frame`` to the browser, or keep it (the newest only) until the page shows the
+        one in flight (see rigidint_app.ack)."""
         with self._lock:
-            if self._selection is not None and frame.spec is not self._sel_spec:
-                self._selection = None  # another specimen: its ids mean other things
-            sel = self._selection
-            with self.target.atomic():
-                self.view.update(frame, sel)
-                self.panel.update(frame)
+            if self._in_flight():
+                if self._waiting is not None:
+                    self.skipped += 1
+                self._waiting = frame
+                if self._timer is None:
+                    self._timer = threading.Timer(ACK_TIMEOUT_S, self._flush)
+                    self._timer.daemon = True
+                    self._timer.start()
+                return
+            self._send(frame)
+
+    @property
+    def caught_up(self) -> bool:
+        """No frame waits for the page's acknowledgement: the browser got the newest."""
+        with self._lock:
+            return self._waiting is None
+
+    def _in_flight(self) -> bool:
+        """IN_FLIGHT frames were sent that the page has not acknowledged yet (and not for too
+        long)."""
+        return (
+            self.acked >= 0
+            and self.sent_frames - self.acked >= IN_FLIGHT
+            and time.monotonic() - self._sent_t < ACK_TIMEOUT_S
+        )
+
+    def _send(self, frame: Frame) -> None:  # (holding self._lock)
+        self._waiting = None
+        if self._selection is not None and frame.spec is not self._sel_spec:
+            self._selection = None  # another specimen: its ids mean other things
+        sel = self._selection
+        self.sent_frames += 1
+        self._sent_t = time.monotonic()
+        with self.target.atomic():
+            self.view.update(frame, sel)
+            self.panel.update(frame, self.sent_frames)
+
+    def on_ack(self, k: int) -> None:
+        """The page has drawn frame k: send the frame that waits, if any."""
+        with self._lock:
+            self.acked = max(self.acked, min(k, self.sent_frames))
+            if self._waiting is not None and not self._in_flight():
+                self._send(self._waiting)
+
+    def _flush(self) -> None:
+        with self._lock:
+            self._timer = None
+            if self._waiting is not None:
+                if self._in_flight():  # sent again since: wait for that one
+                    self._timer = threading.Timer(ACK_TIMEOUT_S, self._flush)
+                    self._timer.daemon = True
+                    self._timer.start()
+                    return
+                self._send(self._waiting)
 
     def allowed(self, e: viser.GuiEvent | None) -> bool:
         """Whether this viewer may change the run (not when another browser locked it)."""
@@ -107,3 +167,7 @@ class Viewer:
 
     def close(self) -> None:
         self.session.remove_viewer(self.on_frame)
+        with self._lock:
+            self._waiting = None
+            if self._timer is not None:
+                self._timer.cancel()

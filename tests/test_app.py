@@ -412,10 +412,10 @@ def test_private_sessions_are_separate():
 
 
 def test_helpers():
-    from rigidint_app.session import MIN_FPS, frame_rate
+    from rigidint_app.session import FRAME_INTERFACES, MIN_FPS, frame_rate
 
-    assert frame_rate(30.0, 611) == 30.0 and frame_rate(30.0, 24400) == MIN_FPS
-    assert frame_rate(30.0, 8000) == 15.0
+    assert frame_rate(30.0, 611) == 30.0 and frame_rate(30.0, 10**6) == MIN_FPS
+    assert frame_rate(30.0, int(2 * FRAME_INTERFACES)) == 15.0
     assert nice_ceiling(1432 * 1.05) == 2000.0 and nice_ceiling(0.0) == 1.0
     assert nice_ceiling(3.0) == 3.0 and nice_ceiling(0.051) == 0.075
     # the fitted field of view shows the whole specimen, whatever the window's shape
@@ -541,3 +541,84 @@ def test_material_model_folder_reruns_only_the_engine(app):
     v.panel.choices["interfaces.softening"].value = "plastic"  # not an option: refused
     assert s.wait_idle(30) and s.scene.get("interfaces.softening") == "linear"
     assert v.panel.choices["interfaces.softening"].value == "linear"
+
+
+def test_a_page_that_acknowledges_gets_no_more_frames_than_it_draws(app):
+    """Flow control (rigidint_app.ack): once the page acknowledges, at most IN_FLIGHT frames are
+    unacknowledged; newer frames wait (only the newest), go out on the next acknowledgement or
+    after ACK_TIMEOUT_S, and the picture is then the engine's state at the shown event."""
+    from rigidint_app.ack import IN_FLIGHT, parse_ack, with_frame
+
+    s, v = app.shared, app.viewer
+    v.on_ack(v.sent_frames)  # the page has drawn everything so far: flow control is on
+    base = v.sent_frames
+    for _ in range(6):
+        s.step()
+        assert s.wait_idle(20)
+    assert v.sent_frames == base + IN_FLIGHT  # the page acknowledged none of them
+    assert v.view.drawn["event"] == IN_FLIGHT  # (event k went out as frame base + k)
+    assert v.skipped == 6 - IN_FLIGHT - 1  # waiting frames replaced by newer ones
+    v.on_ack(v.sent_frames - 1)  # one of them drawn: the newest frame goes out, whole
+    assert v.view.drawn["event"] == 6 and v.sent_frames == base + IN_FLIGHT + 1
+    assert_true_picture(app, 6)
+    s.step()  # frames base + 2 and base + 3 are in flight: these wait ...
+    s.step()
+    assert s.wait_idle(20) and v.view.drawn["event"] == 6
+    # ... until the acknowledgement is overdue
+    deadline = time.monotonic() + 10
+    while v.view.drawn["event"] != 8 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert_true_picture(app, 8)
+    assert 'data-rigidint-frame="7"' in with_frame("x", 7)
+    assert [parse_ack(x) for x in ("12", "-1", "abc", 3)] == [12, None, None, 3]
+
+
+def test_the_cell_mesh_keeps_the_corners_and_a_large_specimen_is_one_picture():
+    """The mesh keeps each cell's corners and every ARC_STEP-th arc point (a fraction of the
+    triangles, nearly all the area); a specimen over MESH_TRIANGLES is drawn as one picture in
+    which every particle's center has its class' color, rows from the bottom edge up."""
+    from rigidint_app.layers import (
+        CELL_INSET,
+        COLORS,
+        MESH_TRIANGLES,
+        build_cells,
+        cell_image,
+    )
+
+    spec = rigidint.Simulation(SCENE).specimen
+    cells = build_cells(spec)
+    polys = cells.polygons
+    full = sum(len(p) - 2 for p in polys if len(p) >= 3)
+    assert len(cells.faces) < 0.5 * full and len(cells.faces) < MESH_TRIANGLES
+
+    def area(q):
+        return 0.5 * abs(
+            np.dot(q[:, 0], np.roll(q[:, 1], -1)) - np.dot(q[:, 1], np.roll(q[:, 0], -1))
+        )
+
+    x = spec.packing.x
+    mesh_area = 0.0
+    for p in np.unique(cells.owner):
+        q = cells.vertices[cells.owner == p]
+        exact = x[p] + (1 - CELL_INSET) * (polys[p] - x[p])
+        # every point of the mesh is a point of the exact (shrunk) cell
+        assert np.min(np.linalg.norm(q[:, None] - exact[None], axis=2), axis=1).max() < 1e-12
+        mesh_area += area(q)
+    exact_area = sum(
+        area(x[p] + (1 - CELL_INSET) * (q - x[p])) for p, q in enumerate(polys) if len(q) >= 3
+    )
+    assert 0.97 * exact_area < mesh_area <= exact_area * (1 + 1e-12)
+    # the picture: the center pixel of each particle has its class' color
+    state = rigidint.Simulation(SCENE).state(0)
+    active = state.active.copy()
+    active[np.flatnonzero(spec.kept)[:5]] = False  # a few "left": a third color
+    classes = cell_classes(spec, active)
+    img = cell_image(cells, classes, spec, px=1024)
+    s = 1024 / max(spec.packing.width, spec.packing.height)
+    assert img.shape == (round(spec.packing.height * s), round(spec.packing.width * s), 3)
+    for p in np.flatnonzero(spec.kept):
+        if len(polys[p]) < 3 or spec.packing.r[p] * s < 3:
+            continue
+        col, row = np.floor(x[p] * s).astype(int)
+        assert tuple(img[row, col]) == COLORS[classes[p]], p
+    assert {"particle", "edge_particle", "left"} <= set(classes[spec.kept])

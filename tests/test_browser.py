@@ -169,6 +169,7 @@ def check_picture(viewer) -> None:
     """What this browser's nodes hold equals an independent simulation's state at the event."""
     s = viewer.session
     assert s.wait_idle(30)
+    wait_for(lambda: viewer.caught_up, 10, "the newest frame sent")  # (rigidint_app.ack)
     f = s.last_frame
     sim = rigidint.Simulation(f.scene)
     for _ in f.history:
@@ -183,9 +184,16 @@ def check_picture(viewer) -> None:
     assert viewer.view.cracks.visible == bool(len(viewer.view._tail))
 
 
+#: viser lowers a canvas' resolution (AdaptiveDpr, to 0.75 of the device's) while its frames are
+#: slow, as during a run in SwiftShader, and keeps it when idle: a page that ran is then drawn
+#: blurrier than a fresh one (0.3-0.5 % of the pixels, cell edges and the frame's thin lines).
+#: The pixel test compares what is drawn, so both of its pages keep the device's resolution.
+FIXED_DPR = "?fixedDpr=1"
+
+
 def test_first_visit_every_path_and_reset_equals_a_fresh_server(browser, servers, tmp_path):
     srv = servers(speed=200.0)
-    page, v = open_page(browser, srv)
+    page, v = open_page(browser, srv, query=FIXED_DPR)
     assert page.title() == SCENE.title
     assert page.get_by_text(SCENE.description.split("\n")[0][:40]).first.is_visible()
     text = wait_status(page, r"Event 0 of 0")
@@ -196,6 +204,13 @@ def test_first_visit_every_path_and_reset_equals_a_fresh_server(browser, servers
         .first.evaluate("e => parseFloat(getComputedStyle(e).fontSize)")
     )
     assert size >= 14.0
+    ticks = page.locator(".mantine-Slider-markLabel")
+    assert ticks.count() >= 4  # the sliders' end labels
+    sizes = ticks.evaluate_all("es => es.map(e => parseFloat(getComputedStyle(e).fontSize))")
+    assert min(sizes) >= 14.0, sizes
+    # the page acknowledges the frames it draws (rigidint_app.ack), and hides the box for it
+    wait_for(lambda: v.acked >= 1, 10, "an acknowledged frame")
+    assert not page.get_by_label("frame shown").is_visible()
     check_picture(v)
     step_button(page).click()
     wait_status(page, r"Event 1 of 1\b")
@@ -216,20 +231,11 @@ def test_first_visit_every_path_and_reset_equals_a_fresh_server(browser, servers
     button(page, "Reset").click()
     wait_status(page, r"Event 0 of 0")
     check_picture(v)
-    # (the frame's lines are hidden: their antialiasing differs by a pixel in SwiftShader after
-    # the panel's scrollbar came and went; the specimen's layers are what this compares)
-    for h in v.view.frame_nodes:
-        h.visible = False
     after_reset = settled_canvas(page)
     fresh = servers()
-    page2, v2 = open_page(browser, fresh)
+    page2, v2 = open_page(browser, fresh, query=FIXED_DPR)
     wait_status(page2, r"Event 0 of 0")
-    shown = [h.visible for h in v2.view.frame_nodes]
-    for h in v2.view.frame_nodes:
-        h.visible = False
     first = settled_canvas(page2)
-    for h, vis in zip(v2.view.frame_nodes, shown, strict=True):
-        h.visible = vis
     assert first.shape == after_reset.shape
     differ = np.abs(first - after_reset).max(axis=-1) > 24
     assert differ.mean() < 1e-4, f"{differ.mean():.2%} of the pixels differ"

@@ -1,0 +1,90 @@
+"""Frame acknowledgement: the page says which frame it has drawn, so the server never sends a
+browser more frames than it draws.
+
+A software-rendered browser (SwiftShader) needs 0.1-0.3 s per canvas frame; frames sent faster
+than that only queue up in the page, and a Pause or a slider change waits behind them (16.9 s on
+fuller_large before this). So each viewer (``rigidint_app.viewer.Viewer``) keeps at most
+IN_FLIGHT frames in flight: a newer frame waits, replacing any older waiting one, until the page
+acknowledges one, or ACK_TIMEOUT_S passed. The frame a browser finally shows is always the
+newest one: frames in between are skipped whole, never in part.
+
+How the page acknowledges (viser has no such message): the status carries the frame's number
+(``data-rigidint-frame``); a script (run once by a failing image's handler, as the page title
+is set) watches it, waits for the next animation frame (viser applies a batch of messages and
+renders it in one animation frame) and types the number into a text box of the panel, which it
+hides. A browser without script, or a test's websocket client, never acknowledges: it gets every
+frame, as before.
+"""
+
+from __future__ import annotations
+
+import html
+
+ACK_LABEL = "frame shown"  # the hidden text box's label
+ACK_TIMEOUT_S = 1.0  # a frame not acknowledged by then no longer holds the next one back
+#: frames sent and not yet acknowledged, at most: two, so that the next frame is already in the
+#: page when it finishes drawing one (the page draws only the newest of those it holds)
+IN_FLIGHT = 2
+FRAME_ATTR = "data-rigidint-frame"
+HOLD_MS = 150  # no acknowledgement this soon after the user touched the page (see _JS)
+
+_JS = """(() => {
+if (window.__rigidintAck) return; window.__rigidintAck = true;
+let last = null, box = null;
+const find = () => {
+  if (box && box.isConnected) return box;
+  const lab = [...document.querySelectorAll('label')].find(l => l.textContent === '%(label)s');
+  if (!lab) return null;
+  let row = lab;
+  while (row.parentElement && !row.querySelector('input, textarea')) row = row.parentElement;
+  box = row.querySelector('input, textarea');
+  while (row.parentElement && row.parentElement.querySelectorAll('input, textarea').length <= 1)
+    row = row.parentElement;
+  row.style.display = 'none';
+  return box;
+};
+// viser sends a panel's messages through one throttle that keeps only the newest message of
+// each 50 ms: an acknowledgement right after a click or a typed value would replace it. So an
+// acknowledgement waits until HOLD_MS have passed since the user last touched the page.
+let touched = -1e9;
+for (const t of ['pointerdown', 'pointerup', 'click', 'keydown', 'keyup', 'input', 'change'])
+  document.addEventListener(t, (e) => { if (e.target !== box) touched = performance.now(); }, true);
+document.addEventListener('pointermove',
+  (e) => { if (e.buttons) touched = performance.now(); }, true);
+const send = (id) => {
+  const wait = touched + %(hold)d - performance.now();
+  if (wait > 0) { setTimeout(() => { if (id === last) send(id); }, wait); return; }
+  const input = find(); if (!input) return;
+  const set = Object.getOwnPropertyDescriptor(Object.getPrototypeOf(input), 'value').set;
+  set.call(input, id); input.dispatchEvent(new Event('input', {bubbles: true}));
+};
+new MutationObserver(() => {
+  const s = document.querySelector('[%(attr)s]'); if (!s) return;
+  const id = s.getAttribute('%(attr)s'); if (id === last) return; last = id;
+  requestAnimationFrame(() => send(id));
+}).observe(document.body, {childList: true, subtree: true});
+find();
+})()"""
+
+
+def ack_script_html() -> str:
+    """An invisible element whose error handler installs the page's acknowledging script."""
+    js = _JS % {"label": ACK_LABEL, "attr": FRAME_ATTR, "hold": HOLD_MS}
+    return (
+        '<img src="data:image/gif;base64,invalid" style="display:none" '
+        f'onerror="{html.escape(js, quote=True)}">'
+    )
+
+
+def with_frame(status: str, frame_id: int) -> str:
+    """The status HTML, marked with the number of the frame that carries it."""
+    return f'<div {FRAME_ATTR}="{frame_id}">{status}</div>'
+
+
+def parse_ack(value: object) -> int | None:
+    """The frame number a page acknowledged, or None for anything else."""
+    try:
+        k = int(str(value))
+    except ValueError:
+        return None
+    return k if k >= 0 else None
