@@ -46,7 +46,8 @@ WATCH = """() => {
     const text = box.innerText, f = frame();
     // a control's change is on screen with the first frame after it (its status text may be
     // the same as before, e.g. a notch that cuts as many interfaces), two animation frames on
-    if (f !== lastFrame && window.__t0 !== null && window.__t2 === null)
+    const changed = f !== null ? f !== lastFrame : text !== last;  // (no numbers: the text)
+    if (changed && window.__t0 !== null && window.__t2 === null)
       requestAnimationFrame(() => requestAnimationFrame(() => {
         window.__t2 = performance.now(); }));
     lastFrame = f;
