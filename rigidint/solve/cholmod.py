@@ -1,57 +1,60 @@
-"""Optional fastest exact engine: CHOLMOD's rank-one up/downdates of the factor itself.
+"""The fastest exact engine: one LDL^T factor, changed in place by compiled rank-one updates.
 
 Needs scikit-sparse 0.4.16 built against the system SuiteSparse (Debian: ``apt-get install
 libsuitesparse-dev`` then ``pip install scikit-sparse==0.4.16``; 0.5.0 does not build against
-Debian 12's SuiteSparse 5.12). A crack removes k_n b b^T from K. Per crack, one solve with the
-current factor gives s = A^-1 b, hence the denominator 1 - k_n b^T s: where it vanishes the crack
-leaves a mechanism with mode s, and a ground spring at the DOF where s is largest is added to the
-factor first (an update; it does no work, mechanisms.py), so the factor is never downdated to a
-singular matrix. The factor is then downdated in place with the column sqrt(k_n) b (about a
-fifth of a solve here) and the solution follows by Sherman-Morrison (no second solve). Particles
-that left change the free DOFs: then it factorizes afresh, mechanisms found afresh. Every state
-is checked by the engine; a failed check re-solves with the factor, then starts afresh.
+Debian 12's SuiteSparse 5.12) for CHOLMOD's fill-reducing ordering; the factor itself and every
+change of it are ldlt.py's compiled loops (no wrapper between the Python engine and the factor).
+
+A change k[row] += delta of one row b of B is K + delta b b^T. Per changed row, the forward
+solve L^-1 b on b's elimination-tree path gives b^T A^-1 b, hence the Sherman-Morrison
+denominator 1 + delta b^T A^-1 b: where it vanishes the change leaves a mechanism with mode
+s = A^-1 b, and a ground spring at the DOF where s is largest is added to the factor first (an
+update; it does no work, mechanisms.py), so the factor is never downdated to a singular matrix.
+The factor is then updated in place along the same path. After all of a state's changes (one
+crack; both rows of an interface whose law changes them; the pins) the solution follows from one
+solve with the new factor whose right-hand side is sparse: A_new x_new = f_new gives
+x_new = x + A_new^-1 (f_new - A_new x), and f_new - A_new x = sum over the changed rows of
+b delta (beta - b . x) minus the pins' kappa x_d, nonzero only at the DOFs of the changed rows.
+That solve is forward on their paths, backward over the whole factor: about half a solve.
+
+Particles that leave change the free DOFs. Where their DOFs can simply be held (the solver keeps
+them, each pinned by a ground spring, and the rows of their interfaces go to zero by the same
+updates) no factorization is needed: each held DOF then carries no spring but its pin, so it
+stays at exactly zero and every force is the reduced system's. A change of the prescribed DOFs
+(a new anchor) factorizes afresh, mechanisms found afresh. Every state is checked by the engine;
+a failed check re-solves with the factor, then starts afresh.
 """
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
-from scipy.sparse import csc_matrix, csr_matrix
+from scipy.sparse import csr_matrix
 
 from ..errors import RigidintError
-from .capture import quiet
+from .ldlt import LDLFactor
 from .linalg import full_field, pinned_solve
 from .lowrank import DENOM_TOL
 
 try:
-    from sksparse.cholmod import CholmodError, cholesky
+    from sksparse.cholmod import CholmodError  # noqa: F401  (the ordering comes from CHOLMOD)
 
     AVAILABLE = True
 except ImportError:
     AVAILABLE = False
 
-
-class _Factor:
-    """CHOLMOD simplicial factor with the fast engine's solve() interface (messages captured)."""
-
-    def __init__(self, A: csc_matrix):
-        with quiet():
-            self.F = cholesky(A.tocsc(), mode="simplicial")
-
-    def solve(self, b: np.ndarray) -> np.ndarray:
-        return self.F(b)
+#: held DOFs (of particles that left) beyond which a fresh factorization is cheaper than the
+#: updates that hold them (each costs a few path updates and, for its rows, a pin)
+HOLD_MAX = 600
 
 
-def _cholmod_factor(A):
-    try:
-        return _Factor(A)
-    except CholmodError as e:
-        raise RuntimeError(str(e)) from None
+def _ldl_factor(A) -> LDLFactor:
+    return LDLFactor(A)
 
 
 class CholmodSolver:
     name = "cholmod"
+    #: the engine may pass ``changed`` rows with a smaller free set (particles that left)
+    holds_free_dofs = True
 
     def __init__(self, B: csr_matrix, u0: np.ndarray):
         if not AVAILABLE:
@@ -69,11 +72,13 @@ class CholmodSolver:
         self.factorizations = 0
         self.updates = 0
         self.pins_added = 0
-        self._factor: Any = None  # the CHOLMOD factor, updated in place
+        self.held = 0  # DOFs of particles that left, held by pins instead of a refactorization
+        self._factor: LDLFactor | None = None
         self._pins = None
         self._pin_free: np.ndarray | None = None
         self.extra: list[tuple[int, float]] = []
         self.free: np.ndarray | None = None
+        self._seen: np.ndarray | None = None
 
     @property
     def pinned(self) -> int:
@@ -88,73 +93,100 @@ class CholmodSolver:
         same = self._pin_free is not None and np.array_equal(self._pin_free, free)
         pins = self._pins.with_extra(self.extra) if same and self._pins is not None else None
         self.f, self.free = f, free.copy()
+        self.pos = np.full(len(free), -1, np.int64)  # free position of each DOF (-1: not free)
+        self.pos[f] = np.arange(len(f))
         self.Bf = self.B[:, f].tocsr()
         self.diag = np.asarray(self.Bf.multiply(self.Bf).T @ k)  # K_FF's diagonal
         self.k = k.copy()
-        u, pins, fac = pinned_solve(self.B, self.Bt, self.u0, k, free, pins, factor=_cholmod_factor)
+        u, pins, fac = pinned_solve(self.B, self.Bt, self.u0, k, free, pins, factor=_ldl_factor)
         self._factor, self._pins, self._pin_free, self.extra = fac, pins, free.copy(), []
         self.x = u[f]
+        self.held = 0
         return self.x
 
-    def _crack(self, row: int, delta: float) -> bool:
-        """Apply k[row] += delta (delta < 0: a crack) to the factor and the solution."""
-        Bf, F = self.Bf, self._factor.F
+    def _pin(self, F: LDLFactor, d: int, corr: list) -> None:
+        """A ground spring kappa = K_dd at free position d (an update: the factor stays
+        definite); its term of the sparse right-hand side is -kappa x_d."""
+        kappa = float(self.diag[d]) if self.diag[d] > 0 else 1.0
+        F.update(np.array([d]), np.array([np.sqrt(kappa)]), 1.0)
+        self.extra.append((d, kappa))
+        corr.append((np.array([d]), np.array([-kappa * self.x[d]])))
+
+    def _change(self, F: LDLFactor, row: int, delta: float, corr: list) -> bool:
+        """Apply k[row] += delta (delta < 0: a crack) to the factor; the row's term of the sparse
+        right-hand side goes to ``corr``. False: start afresh."""
+        Bf = self.Bf
         lo, hi = Bf.indptr[row], Bf.indptr[row + 1]
         pf, vf = Bf.indices[lo:hi], Bf.data[lo:hi]
-        b = np.zeros(len(self.f))
-        b[pf] = vf
-        s = F(b)
-        bs = float(vf @ s[pf])
-        if 1.0 + delta * bs < DENOM_TOL:
-            # a mechanism with mode s: pin it first (an update: the factor stays definite)
-            d = int(np.argmax(np.abs(s) * np.sqrt(self.diag)))
-            kappa = float(self.diag[d])
-            e = np.zeros(len(self.f))
-            e[d] = 1.0
-            sd = F(e)
-            c = kappa / (1.0 + kappa * sd[d])
-            self.x -= sd * (c * self.x[d])
-            F.update_inplace(csc_matrix(([np.sqrt(kappa)], ([d], [0])), shape=(len(e), 1)))
-            self.extra.append((d, kappa))
+        if not len(pf):
+            return True  # a row of prescribed DOFs only: no free unknown sees it
+        if delta < 0 and 1.0 + delta * F.quad(pf, vf) < DENOM_TOL:
+            # a mechanism with mode s = A^-1 b: pin it first (no work, no force)
+            s, _ = F.sparse_solve(pf, vf)
+            self._pin(F, int(np.argmax(np.abs(s) * np.sqrt(self.diag))), corr)
             self.pins_added += 1
-            s = F(b)
-            bs = float(vf @ s[pf])
-            if 1.0 + delta * bs < DENOM_TOL:
+            if 1.0 + delta * F.quad(pf, vf) < DENOM_TOL:
                 return False
-        beta = -float(self.Bu0[row]) if self.Bu0[row] else 0.0
-        c = delta / (1.0 + delta * bs)
-        bx = float(vf @ self.x[pf])
-        db = delta * beta
-        self.x += s * (db - c * (bx + db * bs))
-        o = np.argsort(pf)
-        C = csc_matrix(
-            (vf[o] * np.sqrt(abs(delta)), pf[o], np.array([0, len(pf)])), shape=(len(self.f), 1)
-        )
-        F.update_inplace(C, subtract=delta < 0)
+        alpha = F.update(pf, vf * np.sqrt(abs(delta)), 1.0 if delta > 0 else -1.0)
+        if not alpha >= DENOM_TOL:
+            return False
+        beta = -float(self.Bu0[row])
+        corr.append((pf, vf * (delta * (beta - float(vf @ self.x[pf])))))
         self.updates += 1
+        return True
+
+    def _hold(self, F: LDLFactor, free: np.ndarray, corr: list) -> bool:
+        """Keep the DOFs that are no longer free in the system, each pinned (before the rows of
+        their interfaces go: the factor stays definite). False: too many, start afresh."""
+        gone = np.flatnonzero(self.free & ~free)
+        if not np.all(free <= self.free) or self.held + len(gone) > HOLD_MAX:
+            return False
+        for d in self.pos[gone]:
+            self._pin(F, int(d), corr)
+        self.held += len(gone)
+        self.free = free.copy()
         return True
 
     def resolve(self) -> np.ndarray:
         """The current state again from the factor (after a failed check of an updated one)."""
+        assert self._factor is not None
         self.x = self._factor.solve(self._rhs(self.k))
-        return full_field(self.u0, self.f, self.x)
+        return self._field()
 
     def solve(self, k: np.ndarray, free: np.ndarray, changed: np.ndarray | None) -> np.ndarray:
-        # a changed free set always comes with changed=None (the engine's contract)
-        fresh = changed is None or self._factor is None
+        F = self._factor
+        fresh = changed is None or F is None
         if not fresh:
-            assert changed is not None
-            rows = np.unique(changed)
-            rows = rows[k[rows] != self.k[rows]]
-            try:
+            assert changed is not None and F is not None and self.free is not None
+            corr: list[tuple[np.ndarray, np.ndarray]] = []
+            if free is not self._seen and not np.array_equal(free, self.free):
+                fresh = not self._hold(F, free, corr)
+            if not fresh:
+                rows = np.unique(changed)
+                rows = rows[k[rows] != self.k[rows]]
                 for row in rows:
-                    if not self._crack(int(row), float(k[row] - self.k[row])):
+                    if not self._change(F, int(row), float(k[row] - self.k[row]), corr):
                         fresh = True
                         break
                     self.k[row] = k[row]
-            except CholmodError:
-                fresh = True
+            if not fresh and corr:
+                idx = np.concatenate([c[0] for c in corr])
+                val = np.concatenate([c[1] for c in corr])
+                dx, _ = F.sparse_solve(idx, val)
+                self.x += dx
             if not fresh and not np.all(np.isfinite(self.x)):
                 fresh = True
-        x = self._refactor(k, free) if fresh else self.x
-        return full_field(self.u0, self.f, x)
+        if fresh:
+            self._refactor(k, free)
+        self._seen = free  # the engine hands the same array until its free set changes
+        return self._field()
+
+    def _field(self) -> np.ndarray:
+        """(3N,) the solution; held DOFs are at zero to rounding: given as the prescribed
+        field, as the reduced system has them."""
+        u = full_field(self.u0, self.f, self.x)
+        if self.held:
+            assert self.free is not None
+            held = self.f[~self.free[self.f]]
+            u[held] = self.u0[held]
+        return u

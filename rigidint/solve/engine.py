@@ -111,7 +111,9 @@ class Engine:
         self._released = 0.0
         self._peak = (0.0, 0.0)  # (P_peak, w) of the highest load so far
         self._pending: np.ndarray | None = None  # rows changed since the last solve
-        self._free_cache: np.ndarray | None = None
+        self._free_cache: np.ndarray | None = None  # None: particles left since it was made
+        #: the solver keeps the DOFs of particles that leave (pinned) instead of starting over
+        self._holds = bool(getattr(self.solver, "holds_free_dofs", False))
         self._dead = np.zeros(m, bool)  # cracked | gone, kept up to date
         self._inv_strength = 1.0 / spec.strength
         self._krows = row_stiffness(spec, self.cracked, self.gone)
@@ -130,8 +132,8 @@ class Engine:
 
     # -- the state ---------------------------------------------------------------------------
     def _free(self) -> np.ndarray:
-        """(3N,) bool, cached: it changes only when particles leave (``_pending`` is None)."""
-        if self._pending is None or self._free_cache is None:
+        """(3N,) bool, cached: it changes only when particles leave or anchors are added."""
+        if self._free_cache is None:
             self._free_cache = self.spec.free_mask(self.active, self.anchors)
         return self._free_cache
 
@@ -208,6 +210,8 @@ class Engine:
     def _row_masks(self) -> tuple[np.ndarray, np.ndarray]:
         """(m,) bool each: normal row without stiffness; interface without any (or gone). With
         the paper's law these are exactly ``cracked | gone`` and ``gone``."""
+        if self.law is None:
+            return self._dead, self.gone
         k = self._krows
         no_n = k[0::2] == 0
         return no_n, self.gone | (no_n & (k[1::2] == 0))
@@ -224,6 +228,8 @@ class Engine:
                 self.spec, self.active, self._row_masks()[1], self.anchors
             )
             self.anchors[new_anchors] = True
+            if len(new_anchors):  # a prescribed DOF more: the linear algebra starts over
+                self._pending, self._free_cache = None, None
             self._anchor_log.extend((len(self.history) + 1, int(p)) for p in new_anchors)
             if len(more):
                 self._remove(more)
@@ -251,7 +257,11 @@ class Engine:
         self._krows[2 * es + 1] = 0.0
         self._inv_krows[2 * es] = 0.0
         self._inv_krows[2 * es + 1] = 0.0
-        self._pending = None  # the free set changed: start the linear algebra over
+        self._free_cache = None
+        if self._holds and self._pending is not None:  # the solver holds the DOFs that left
+            self._pending = np.concatenate([self._pending, 2 * es, 2 * es + 1])
+        else:  # the free set changed: start the linear algebra over
+            self._pending = None
 
     # -- stepping ----------------------------------------------------------------------------
     def step(self) -> Event | None:

@@ -93,9 +93,12 @@ class ForcePass:
         q = k * (self.B @ u)
         r = self.Bt @ q  # nodal forces: reactions on prescribed DOFs, residual on free ones
         P = float(r[self.load_dofs] @ self.load_sign)
+        return (u, q[0::2], q[1::2], P), self._residual(u, r, free, self._load_norm(k, free))
+
+    def _load_norm(self, k: np.ndarray, free: np.ndarray) -> float:
+        """||f_F||, f = -K_FP u_P: only the rows of B that see the prescribed field."""
         f = self.Bt_top @ (k[self.top_rows] * self.Bu0[self.top_rows])
-        f_norm = float(np.linalg.norm(f[free[self.f_dofs]]))
-        return (u, q[0::2], q[1::2], P), self._residual(u, r, free, f_norm)
+        return float(np.linalg.norm(f[free[self.f_dofs]]))
 
     def compiled(self, u: np.ndarray, k: np.ndarray, free: np.ndarray) -> tuple[Solved, float]:
         """The same numbers as ``sparse``, in one compiled pass over the interfaces."""
@@ -104,12 +107,9 @@ class ForcePass:
         g = self.geometry
         if g is None:
             raise ValueError("compiled pass: built without the interface geometry")
-        qn, qt, r, r0 = interface_forces(
-            u, self.u0, g.i, g.j, g.nx, g.ny, g.ai, g.aj, k[0::2], k[1::2]
-        )
+        qn, qt, r = interface_forces(u, g.i, g.j, g.nx, g.ny, g.ai, g.aj, k[0::2], k[1::2])
         P = float(r[self.load_dofs] @ self.load_sign)
-        f_norm = float(np.linalg.norm(r0[free]))
-        return (u, qn, qt, P), self._residual(u, r, free, f_norm)
+        return (u, qn, qt, P), self._residual(u, r, free, self._load_norm(k, free))
 
     @staticmethod
     def _residual(u: np.ndarray, r: np.ndarray, free: np.ndarray, f_norm: float) -> float:

@@ -48,26 +48,47 @@ def generated_scene(n: int):
 
 
 def solve_time(eng: Engine, repeat: int = 5) -> float:
-    """Seconds for one solve with the factor of the current state (median), with the fastest
-    factorization the engine uses (CHOLMOD simplicial where present, else cholespy), its
-    mechanisms pinned as the engine pins them."""
+    """Seconds for one solve with a factor of the current state (median), the fastest of the
+    factorizations at hand: the engine's compiled LDL^T (cholmod engine), CHOLMOD's own simplicial
+    solve, and cholespy's supernodal one (lowrank engine), mechanisms pinned as the engine pins
+    them."""
+    from ..solve import cholmod
     from ..solve.assembly import row_stiffness
     from ..solve.linalg import pinned_solve
 
     k = row_stiffness(eng.spec, eng.cracked, eng.gone)
     free = eng._free()
-    if eng.solver.name == "cholmod":
-        from ..solve.cholmod import _cholmod_factor as factor
-    else:
-        factor = fast_factorize
-    _, _, lu = pinned_solve(eng.B, eng.Bt, eng.u0, k, free, factor=factor)
+    factors = [fast_factorize]
+    if cholmod.AVAILABLE:
+        from sksparse.cholmod import cholesky
+
+        from ..solve.ldlt import LDLFactor
+
+        def simplicial(A):
+            try:
+                return _Solve(cholesky(A.tocsc(), mode="simplicial"))
+            except cholmod.CholmodError as e:
+                raise RuntimeError(str(e)) from None
+
+        factors += [LDLFactor, simplicial]
     b = np.random.default_rng(0).normal(size=int(free.sum()))
-    ts = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        lu.solve(b)
-        ts.append(time.perf_counter() - t)
-    return statistics.median(ts)
+    best = np.inf
+    for factor in factors:
+        _, _, lu = pinned_solve(eng.B, eng.Bt, eng.u0, k, free, factor=factor)
+        ts = []
+        for _ in range(repeat):
+            t = time.perf_counter()
+            lu.solve(b)
+            ts.append(time.perf_counter() - t)
+        best = min(best, statistics.median(ts))
+    return float(best)
+
+
+class _Solve:
+    """A CHOLMOD factor with the ``solve`` method that pinned_solve's callers use."""
+
+    def __init__(self, F):
+        self.solve = F
 
 
 def timed_run(spec, stop, engine="auto", batch_tol=0.0, repeat=1):

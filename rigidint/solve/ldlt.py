@@ -1,0 +1,328 @@
+"""A sparse LDL^T factor held in numpy arrays, with compiled solves and rank-one modifications.
+
+The cholmod engine's per-event work (cholmod.py): with a fill-reducing ordering P (CHOLMOD's,
+from its symbolic analysis), P A P^T = L D L^T with L unit lower triangular, stored by columns
+(``Lp``, ``Li``, ``Lx``: the strictly lower part, rows ascending) and D (n,). The factorization
+is the up-looking LDL^T of T. Davis's LDL package (``symbolic``, ``numeric``), so the pattern of
+L is the exact symbolic one: every entry the elimination tree predicts is stored, zero or not.
+
+A change A + sigma w w^T whose pattern lies within A's (a row of B touches the DOFs of one
+interface, which K couples already; a ground spring touches one diagonal entry) keeps that
+pattern, and only the columns on the elimination-tree path from w's nonzeros to the root change
+(Davis & Hager 1999, method C1 of Gill, Golub, Murray & Saunders 1974): ``updown`` does it in
+place in time proportional to those columns, a few per cent of a solve. For the same reason
+L^-1 b of a sparse b lives on that path (``path_forward``), so 1 + delta b^T A^-1 b, the
+Sherman-Morrison denominator that reveals a mechanism, costs as little. Only the backward
+solve L^-T of a new solution touches the whole factor: the engine's floor per event is about
+half a solve.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from scipy.sparse import csc_matrix
+
+# -- factorization ----------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def symbolic(n, Ap, Ai, P, Pinv):
+    """(parent (n,), Lp (n+1,)) of P A P^T: the elimination tree and the column pointers of L.
+    A (n, n) symmetric, CSC (Ap, Ai) with both triangles; P[k] is the row of A at position k."""
+    parent = np.empty(n, np.int64)
+    flag = np.empty(n, np.int64)
+    lnz = np.zeros(n, np.int64)
+    for k in range(n):
+        parent[k] = -1
+        flag[k] = k
+        kk = P[k]
+        for p in range(Ap[kk], Ap[kk + 1]):
+            i = Pinv[Ai[p]]
+            if i < k:
+                while flag[i] != k:
+                    if parent[i] == -1:
+                        parent[i] = k
+                    lnz[i] += 1
+                    flag[i] = k
+                    i = parent[i]
+    Lp = np.zeros(n + 1, np.int64)
+    for k in range(n):
+        Lp[k + 1] = Lp[k] + lnz[k]
+    return parent, Lp
+
+
+@njit(cache=True)
+def numeric(n, Ap, Ai, Ax, Lp, parent, P, Pinv):
+    """(Li, Lx, D, k): the numeric factor; k = -1, or the first pivot that is not positive
+    (then the factor is incomplete: A is not positive definite)."""
+    nnz = Lp[n]
+    Li = np.empty(nnz, np.uint32)  # unsigned: no negative-index fix-up in the loops
+    Lx = np.empty(nnz)
+    D = np.empty(n)
+    Y = np.zeros(n)
+    pattern = np.empty(n, np.int64)
+    flag = np.empty(n, np.int64)
+    lnz = np.zeros(n, np.int64)
+    for k in range(n):
+        Y[k] = 0.0
+        top = n
+        flag[k] = k
+        kk = P[k]
+        for p in range(Ap[kk], Ap[kk + 1]):
+            i = Pinv[Ai[p]]
+            if i <= k:
+                Y[i] += Ax[p]
+                ln = 0
+                while flag[i] != k:
+                    pattern[ln] = i
+                    ln += 1
+                    flag[i] = k
+                    i = parent[i]
+                while ln > 0:
+                    top -= 1
+                    ln -= 1
+                    pattern[top] = pattern[ln]
+        dk = Y[k]
+        Y[k] = 0.0
+        while top < n:
+            i = pattern[top]
+            yi = Y[i]
+            Y[i] = 0.0
+            p2 = Lp[i] + lnz[i]
+            for p in range(Lp[i], p2):
+                Y[Li[p]] -= Lx[p] * yi
+            lki = yi / D[i]
+            dk -= lki * yi
+            Li[p2] = k
+            Lx[p2] = lki
+            lnz[i] += 1
+            top += 1
+        D[k] = dk
+        if not dk > 0.0:
+            return Li, Lx, D, k
+    return Li, Lx, D, -1
+
+
+# -- solves -----------------------------------------------------------------------------------
+
+
+#: the solves may reassociate their sums (vectorized dot products); nothing else of fast-math
+FAST = {"reassoc", "contract"}
+
+
+@njit(cache=True, fastmath=FAST)
+def forward(Lp, Li, Lx, y):
+    """y <- L^-1 y in place (dense)."""
+    n = len(Lp) - 1
+    for j in range(n):
+        yj = y[j]
+        if yj != 0.0:
+            for p in range(Lp[j], Lp[j + 1]):
+                y[Li[p]] -= Lx[p] * yj
+
+
+@njit(cache=True, fastmath=FAST)
+def backward(Lp, Li, Lx, z):
+    """z <- L^-T z in place (dense)."""
+    n = len(Lp) - 1
+    for jj in range(n):
+        j = n - 1 - jj
+        acc = 0.0
+        for p in range(Lp[j], Lp[j + 1]):
+            acc += Lx[p] * z[Li[p]]
+        z[j] -= acc
+
+
+@njit(cache=True)
+def solve_permuted(Lp, Li, Lx, D, P, b):
+    """x = A^-1 b for P A P^T = L D L^T (b (n,), not modified)."""
+    n = len(D)
+    y = np.empty(n)
+    for k in range(n):
+        y[k] = b[P[k]]
+    forward(Lp, Li, Lx, y)
+    for k in range(n):
+        y[k] /= D[k]
+    backward(Lp, Li, Lx, y)
+    x = np.empty(n)
+    for k in range(n):
+        x[P[k]] = y[k]
+    return x
+
+
+@njit(cache=True)
+def reach(parent, starts, mark):
+    """Sorted union of the elimination-tree paths from ``starts`` to the root; ``mark`` (n,)
+    bool is all False on entry and on exit."""
+    out = np.empty(len(mark), np.int64)
+    cnt = 0
+    for s in starts:
+        i = s
+        while i != -1 and not mark[i]:
+            mark[i] = True
+            out[cnt] = i
+            cnt += 1
+            i = parent[i]
+    path = np.sort(out[:cnt])
+    for i in path:
+        mark[i] = False
+    return path
+
+
+@njit(cache=True)
+def path_forward(Lp, Li, Lx, D, path, y):
+    """y <- L^-1 y, where y (n,) is zero off ``path`` (the reach of its nonzeros); returns
+    sum y_j^2 / D_j over the path (b^T A^-1 b for the b that y held)."""
+    acc = 0.0
+    for j in path:
+        yj = y[j]
+        if yj != 0.0:
+            for p in range(Lp[j], Lp[j + 1]):
+                y[Li[p]] -= Lx[p] * yj
+            acc += yj * yj / D[j]
+    return acc
+
+
+@njit(cache=True)
+def sparse_solve(Lp, Li, Lx, D, P, parent, mark, idx, val):
+    """x = A^-1 b for b with values ``val`` at permuted positions ``idx``: the forward solve on
+    the path, the backward one dense. Returns (x (n,) unpermuted, b^T A^-1 b)."""
+    n = len(D)
+    y = np.zeros(n)
+    for t in range(len(idx)):
+        y[idx[t]] += val[t]
+    path = reach(parent, idx.astype(np.int64), mark)
+    bab = path_forward(Lp, Li, Lx, D, path, y)
+    for j in path:
+        y[j] /= D[j]
+    backward(Lp, Li, Lx, y)
+    x = np.empty(n)
+    for k in range(n):
+        x[P[k]] = y[k]
+    return x, bab
+
+
+@njit(cache=True)
+def denominator(Lp, Li, Lx, D, parent, mark, idx, val, work):
+    """b^T A^-1 b for b with values ``val`` at permuted positions ``idx`` (work (n,) zeros on
+    entry and exit)."""
+    for t in range(len(idx)):
+        work[idx[t]] += val[t]
+    path = reach(parent, idx.astype(np.int64), mark)
+    bab = path_forward(Lp, Li, Lx, D, path, work)
+    for j in path:
+        work[j] = 0.0
+    return bab
+
+
+@njit(cache=True)
+def updown(Lp, Li, Lx, D, parent, mark, idx, val, sigma, work):
+    """L D L^T <- L D L^T + sigma w w^T in place, w with values ``val`` at permuted positions
+    ``idx`` (sigma = +1 update, -1 downdate); method C1 along the path. Returns the final alpha,
+    1 + sigma w^T A^-1 w (> 0: the new matrix is positive definite). ``work`` (n,) zeros on entry
+    and exit."""
+    for t in range(len(idx)):
+        work[idx[t]] += val[t]
+    path = reach(parent, idx.astype(np.int64), mark)
+    alpha = 1.0
+    for j in path:
+        wj = work[j]
+        work[j] = 0.0
+        if wj == 0.0:
+            continue
+        dj = D[j]
+        abar = alpha + sigma * wj * wj / dj
+        D[j] = dj * abar / alpha
+        gamma = sigma * wj / (dj * abar)
+        alpha = abar
+        for p in range(Lp[j], Lp[j + 1]):
+            i = Li[p]
+            wi = work[i] - wj * Lx[p]
+            work[i] = wi
+            Lx[p] += gamma * wi
+    return alpha
+
+
+class LDLFactor:
+    """L D L^T = P A P^T of a symmetric positive definite A (n, n), with ``solve`` for the
+    mechanism search and the engine, and rank-one changes in place (``update``). Raises
+    RuntimeError when A is not positive definite.
+
+    ``order``: the fill-reducing permutation (n,) int (P[k] = row of A at position k); None:
+    CHOLMOD's, from its symbolic analysis (scikit-sparse).
+    """
+
+    def __init__(self, A, order: np.ndarray | None = None):
+        A = csc_matrix(A)
+        A.sort_indices()
+        n = A.shape[0]
+        if order is None:
+            order = cholmod_order(A)
+        P = np.ascontiguousarray(order, np.int64)
+        Pinv = np.empty(n, np.int64)
+        Pinv[P] = np.arange(n)
+        Ap, Ai = A.indptr.astype(np.int64), A.indices.astype(np.int64)
+        self.parent, Lp = symbolic(n, Ap, Ai, P, Pinv)
+        self.Li, self.Lx, self.D, bad = numeric(
+            n, Ap, Ai, A.data.astype(np.float64), Lp, self.parent, P, Pinv
+        )
+        self.Lp = Lp.astype(np.uint64)  # unsigned, as Li: no negative-index fix-up
+        if bad >= 0:
+            raise RuntimeError(f"LDL^T: the matrix is not positive definite (pivot {bad})")
+        self.P, self.Pinv, self.n = P, Pinv, n
+        self._mark = np.zeros(n, np.bool_)
+        self._work = np.zeros(n)
+
+    @property
+    def nnz(self) -> int:
+        """Entries of L below the diagonal."""
+        return int(self.Lp[-1])
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """A^-1 b for b (n,) or (n, p)."""
+        b = np.asarray(b, np.float64)
+        if b.ndim == 1:
+            return solve_permuted(self.Lp, self.Li, self.Lx, self.D, self.P, b)
+        out = np.empty_like(b)
+        for c in range(b.shape[1]):
+            out[:, c] = solve_permuted(
+                self.Lp, self.Li, self.Lx, self.D, self.P, np.ascontiguousarray(b[:, c])
+            )
+        return out
+
+    def sparse_solve(self, idx: np.ndarray, val: np.ndarray) -> tuple[np.ndarray, float]:
+        """(A^-1 b, b^T A^-1 b) for the sparse b (values ``val`` at positions ``idx``)."""
+        return sparse_solve(
+            self.Lp, self.Li, self.Lx, self.D, self.P, self.parent, self._mark,
+            self.Pinv[idx], np.asarray(val, np.float64),
+        )  # fmt: skip
+
+    def quad(self, idx: np.ndarray, val: np.ndarray) -> float:
+        """b^T A^-1 b for the sparse b: the forward solve on its path only."""
+        return float(
+            denominator(
+                self.Lp, self.Li, self.Lx, self.D, self.parent, self._mark,
+                self.Pinv[idx], np.asarray(val, np.float64), self._work,
+            )
+        )  # fmt: skip
+
+    def update(self, idx: np.ndarray, val: np.ndarray, sigma: float) -> float:
+        """A <- A + sigma w w^T (w: ``val`` at positions ``idx``); returns 1 + sigma w^T A^-1 w,
+        taken before the change (the factor is only valid if it is positive)."""
+        return float(
+            updown(
+                self.Lp, self.Li, self.Lx, self.D, self.parent, self._mark,
+                self.Pinv[idx], np.asarray(val, np.float64), float(sigma), self._work,
+            )
+        )  # fmt: skip
+
+
+def cholmod_order(A: csc_matrix) -> np.ndarray:
+    """CHOLMOD's fill-reducing ordering of A (its default: AMD, METIS where AMD fills badly)."""
+    from sksparse.cholmod import analyze
+
+    from .capture import quiet
+
+    with quiet():
+        return np.asarray(analyze(A, mode="simplicial").P(), np.int64)
