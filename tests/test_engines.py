@@ -119,6 +119,8 @@ def test_particle_that_loses_its_load_path_leaves(engine):
     assert [e.cracked for e in ref] == [e.cracked for e in hist]
     assert [e.left for e in ref] == [e.left for e in hist]
     assert np.allclose([e.P_after for e in ref], [e.P_after for e in hist], rtol=1e-9)
+    if engine == "cholmod":  # the disc's DOFs are held by pins: no fresh factorization
+        assert eng.solver.factorizations == 1 and eng.solver.held == 3
 
 
 def test_fused_forces_equal_the_sparse_products():

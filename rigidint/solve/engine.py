@@ -200,7 +200,12 @@ class Engine:
         off by the order of P itself."""
         _, qn, qt, P = out
         inv = self._inv_krows
-        energy = float(np.dot(qn * qn, inv[0::2]) + np.dot(qt * qt, inv[1::2]))
+        if self.forces.geometry is not None:  # large specimens: one compiled pass
+            from .kernels import spring_energy
+
+            energy = float(spring_energy(qn, qt, inv))
+        else:
+            energy = float(np.dot(qn * qn, inv[0::2]) + np.dot(qt * qt, inv[1::2]))
         P0 = getattr(self, "_P0", None) or checks.plate_stiffness(self.spec)
         return abs(P - energy) / max(energy, abs(P0))
 

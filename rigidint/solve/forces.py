@@ -11,7 +11,7 @@ sparse products.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -49,6 +49,8 @@ class ForcePass:
     f_dofs: np.ndarray  # DOFs where f can be nonzero
     Bt_top: csr_matrix  # B^T restricted to top_rows (rows f_dofs)
     geometry: Geometry | None  # set: the compiled pass
+    #: ||f_F|| of the last (free set, stiffness of the rows that see the prescribed field)
+    _norm: dict = field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
     def of(
@@ -96,9 +98,16 @@ class ForcePass:
         return (u, q[0::2], q[1::2], P), self._residual(u, r, free, self._load_norm(k, free))
 
     def _load_norm(self, k: np.ndarray, free: np.ndarray) -> float:
-        """||f_F||, f = -K_FP u_P: only the rows of B that see the prescribed field."""
-        f = self.Bt_top @ (k[self.top_rows] * self.Bu0[self.top_rows])
-        return float(np.linalg.norm(f[free[self.f_dofs]]))
+        """||f_F||, f = -K_FP u_P: only the rows of B that see the prescribed field (kept while
+        neither they nor the free set change)."""
+        k_top = k[self.top_rows]
+        last = self._norm.get("key")
+        if last is not None and last[0] is free and np.array_equal(last[1], k_top):
+            return self._norm["value"]
+        f = self.Bt_top @ (k_top * self.Bu0[self.top_rows])
+        value = float(np.linalg.norm(f[free[self.f_dofs]]))
+        self._norm["key"], self._norm["value"] = (free, k_top), value
+        return value
 
     def compiled(self, u: np.ndarray, k: np.ndarray, free: np.ndarray) -> tuple[Solved, float]:
         """The same numbers as ``sparse``, in one compiled pass over the interfaces."""

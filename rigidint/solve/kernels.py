@@ -41,3 +41,13 @@ def interface_forces(u, i, j, nx, ny, ai, aj, kn, kt):
         qn[e] = a
         qt[e] = b
     return qn, qt, r
+
+
+@njit(cache=True)
+def spring_energy(qn, qt, inv_k):
+    """sum of q^2 / k over the live springs: (m,), (m,) forces and inv_k (2m,) = 1/k (0 where
+    k = 0), rows interleaved as in B."""
+    acc = 0.0
+    for e in range(qn.shape[0]):
+        acc += qn[e] * qn[e] * inv_k[2 * e] + qt[e] * qt[e] * inv_k[2 * e + 1]
+    return acc

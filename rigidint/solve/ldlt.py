@@ -244,35 +244,96 @@ def updown(Lp, Li, Lx, D, parent, mark, idx, val, sigma, work):
     return alpha
 
 
+@njit(cache=True)
+def closed(Lp, Li, parent):
+    """True when every column's rows below its first lie in its parent's column (the
+    elimination-tree property that keeps a change on the path within the pattern)."""
+    n = len(Lp) - 1
+    mark = np.full(n, -1, np.int64)
+    for j in range(n):
+        p = parent[j]
+        if p == -1:
+            continue
+        for q in range(Lp[p], Lp[p + 1]):
+            mark[Li[q]] = j
+        mark[p] = j
+        for q in range(Lp[j], Lp[j + 1]):
+            if mark[Li[q]] != j:
+                return False
+    return True
+
+
 class LDLFactor:
     """L D L^T = P A P^T of a symmetric positive definite A (n, n), with ``solve`` for the
     mechanism search and the engine, and rank-one changes in place (``update``). Raises
     RuntimeError when A is not positive definite.
 
-    ``order``: the fill-reducing permutation (n,) int (P[k] = row of A at position k); None:
-    CHOLMOD's, from its symbolic analysis (scikit-sparse).
+    ``order``: the fill-reducing permutation (n,) int (P[k] = row of A at position k), factorized
+    here; None: CHOLMOD's ordering and numeric factorization (scikit-sparse), taken over.
     """
 
     def __init__(self, A, order: np.ndarray | None = None):
         A = csc_matrix(A)
         A.sort_indices()
         n = A.shape[0]
+        self.n = n
         if order is None:
-            order = cholmod_order(A)
-        P = np.ascontiguousarray(order, np.int64)
-        Pinv = np.empty(n, np.int64)
-        Pinv[P] = np.arange(n)
-        Ap, Ai = A.indptr.astype(np.int64), A.indices.astype(np.int64)
-        self.parent, Lp = symbolic(n, Ap, Ai, P, Pinv)
-        self.Li, self.Lx, self.D, bad = numeric(
-            n, Ap, Ai, A.data.astype(np.float64), Lp, self.parent, P, Pinv
-        )
-        self.Lp = Lp.astype(np.uint64)  # unsigned, as Li: no negative-index fix-up
-        if bad >= 0:
-            raise RuntimeError(f"LDL^T: the matrix is not positive definite (pivot {bad})")
-        self.P, self.Pinv, self.n = P, Pinv, n
+            self._from_cholmod(A)
+        else:
+            P = np.ascontiguousarray(order, np.int64)
+            Pinv = np.empty(n, np.int64)
+            Pinv[P] = np.arange(n)
+            Ap, Ai = A.indptr.astype(np.int64), A.indices.astype(np.int64)
+            self.parent, Lp = symbolic(n, Ap, Ai, P, Pinv)
+            self.Li, self.Lx, self.D, bad = numeric(
+                n, Ap, Ai, A.data.astype(np.float64), Lp, self.parent, P, Pinv
+            )
+            if bad >= 0:
+                raise RuntimeError(f"LDL^T: the matrix is not positive definite (pivot {bad})")
+            self.P, self.Pinv = P, Pinv
+            self.Lp = Lp.astype(np.uint64)  # unsigned, as Li: no negative-index fix-up
         self._mark = np.zeros(n, np.bool_)
         self._work = np.zeros(n)
+
+    def _from_cholmod(self, A: csc_matrix) -> None:
+        """CHOLMOD's simplicial LDL^T (its ordering, its numeric factorization), taken over
+        into these arrays; its pattern is checked to be closed under the elimination tree (what
+        the in-place changes need), else the factorization is done here on its ordering."""
+        from sksparse.cholmod import CholmodError, analyze
+
+        from .capture import quiet
+
+        n = self.n
+        try:
+            with quiet():
+                F = analyze(A, mode="simplicial")
+                F.cholesky_inplace(A)
+                LD = F.LD().tocsc()
+        except CholmodError as e:
+            raise RuntimeError(f"LDL^T: {e}") from None
+        P = np.asarray(F.P(), np.int64)
+        LD.sort_indices()
+        ptr = LD.indptr.astype(np.int64)
+        first = ptr[:-1]
+        if not (LD.nnz and np.all(LD.indices[first] == np.arange(n))):
+            raise RuntimeError("LDL^T: CHOLMOD's factor has an empty diagonal entry")
+        lower = np.ones(LD.nnz, bool)
+        lower[first] = False
+        Lp = ptr - np.arange(n + 1)
+        Li = LD.indices[lower].astype(np.uint32)
+        head = Li[np.minimum(Lp[:-1], max(len(Li) - 1, 0))].astype(np.int64)
+        parent = np.where(np.diff(Lp) > 0, head, -1).astype(np.int64)
+        if not closed(Lp, Li, parent):
+            self.__init__(A, order=P)  # type: ignore[misc]
+            return
+        self.D = np.ascontiguousarray(LD.data[first], np.float64)
+        if not np.all(self.D > 0):
+            raise RuntimeError("LDL^T: the matrix is not positive definite")
+        self.Lx = np.ascontiguousarray(LD.data[lower], np.float64)
+        self.Li, self.Lp, self.parent = Li, Lp.astype(np.uint64), parent
+        self.P = P
+        self.Pinv = np.empty(n, np.int64)
+        self.Pinv[P] = np.arange(n)
 
     @property
     def nnz(self) -> int:
@@ -316,13 +377,3 @@ class LDLFactor:
                 self.Pinv[idx], np.asarray(val, np.float64), float(sigma), self._work,
             )
         )  # fmt: skip
-
-
-def cholmod_order(A: csc_matrix) -> np.ndarray:
-    """CHOLMOD's fill-reducing ordering of A (its default: AMD, METIS where AMD fills badly)."""
-    from sksparse.cholmod import analyze
-
-    from .capture import quiet
-
-    with quiet():
-        return np.asarray(analyze(A, mode="simplicial").P(), np.int64)

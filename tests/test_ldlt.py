@@ -1,0 +1,80 @@
+"""The compiled LDL^T factor of the cholmod engine: exact against dense linear algebra."""
+
+import numpy as np
+import pytest
+from helpers import lattice_specimen
+
+from rigidint.solve import cholmod
+from rigidint.solve.assembly import free_system, kinematic_matrix, row_stiffness
+from rigidint.solve.ldlt import LDLFactor
+
+pytestmark = pytest.mark.skipif(not cholmod.AVAILABLE, reason="needs CHOLMOD's ordering")
+
+
+@pytest.fixture(scope="module")
+def system():
+    """K_FF of a small lattice (positive definite: its rigid modes are held by the supports)."""
+    spec = lattice_specimen(6, 6)
+    B = kinematic_matrix(spec)
+    k = row_stiffness(spec, np.zeros(spec.m, bool), np.zeros(spec.m, bool))
+    f, K, b = free_system(B, B.T.tocsr(), spec.unit_displacement(), k, spec.free_mask(
+        spec.kept, np.isin(np.arange(spec.packing.n), [spec.anchor])
+    ))
+    return B[:, f].tocsr(), k, K.tocsc(), b
+
+
+def test_factor_and_solve_equal_dense(system):
+    _, _, K, b = system
+    F = LDLFactor(K)
+    L = np.eye(F.n)
+    for j in range(F.n):
+        L[F.Li[F.Lp[j] : F.Lp[j + 1]], j] = F.Lx[F.Lp[j] : F.Lp[j + 1]]
+    Kd = K.toarray()
+    assert np.allclose(L @ np.diag(F.D) @ L.T, Kd[np.ix_(F.P, F.P)], rtol=0, atol=1e-12 * abs(Kd).max())
+    x = np.linalg.solve(Kd, b)
+    assert np.allclose(F.solve(b), x, rtol=1e-10, atol=1e-12 * abs(x).max())
+    X = np.column_stack([b, 2 * b])
+    assert np.allclose(F.solve(X), np.column_stack([x, 2 * x]), rtol=1e-10, atol=1e-12)
+
+
+def test_rank_one_changes_along_the_path_equal_a_fresh_factorization(system):
+    """Crack rows of B one after another (downdates) and give one back (an update): the factor,
+    b^T A^-1 b and the sparse solve equal dense linear algebra of the changed matrix."""
+    Bf, k, K, _ = system
+    F = LDLFactor(K)
+    Kd = K.toarray()
+    rng = np.random.default_rng(0)
+    for row in rng.choice(np.flatnonzero(np.diff(Bf.indptr)), 12, replace=False):
+        lo, hi = Bf.indptr[row], Bf.indptr[row + 1]
+        idx, val = Bf.indices[lo:hi], Bf.data[lo:hi]
+        bvec = np.zeros(F.n)
+        bvec[idx] = val
+        quad = bvec @ np.linalg.solve(Kd, bvec)
+        assert F.quad(idx, val) == pytest.approx(quad, rel=1e-10)
+        s, bab = F.sparse_solve(idx, val)
+        assert np.allclose(s, np.linalg.solve(Kd, bvec), rtol=1e-9, atol=1e-12 * abs(s).max())
+        sigma = -1.0 if row % 3 else 1.0  # mostly cracks, some stiffening
+        delta = 0.5 * k[row]
+        alpha = F.update(idx, val * np.sqrt(delta), sigma)
+        assert alpha == pytest.approx(1 + sigma * delta * quad, rel=1e-10)
+        Kd = Kd + sigma * delta * np.outer(bvec, bvec)
+        fresh = LDLFactor(Kd, order=F.P)
+        assert np.allclose(F.D, fresh.D, rtol=1e-9)
+        assert np.allclose(F.Lx, fresh.Lx, rtol=1e-9, atol=1e-12)
+
+
+def test_own_factorization_equals_cholmods(system):
+    """Taken over from CHOLMOD, or factorized here on the same ordering: the same factor."""
+    _, _, K, _ = system
+    F = LDLFactor(K)
+    own = LDLFactor(K, order=F.P)
+    assert np.array_equal(F.Lp, own.Lp) and np.array_equal(F.Li, own.Li)
+    assert np.allclose(F.Lx, own.Lx, rtol=1e-12, atol=1e-14)
+    assert np.allclose(F.D, own.D, rtol=1e-12)
+
+
+@pytest.mark.parametrize("order", [None, np.arange(2)])
+def test_not_positive_definite_is_refused(order):
+    A = np.array([[1.0, 2.0], [2.0, 1.0]])
+    with pytest.raises(RuntimeError, match="LDL"):
+        LDLFactor(A, order=order)
