@@ -17,9 +17,13 @@ def system():
     spec = lattice_specimen(6, 6)
     B = kinematic_matrix(spec)
     k = row_stiffness(spec, np.zeros(spec.m, bool), np.zeros(spec.m, bool))
-    f, K, b = free_system(B, B.T.tocsr(), spec.unit_displacement(), k, spec.free_mask(
-        spec.kept, np.isin(np.arange(spec.packing.n), [spec.anchor])
-    ))
+    f, K, b = free_system(
+        B,
+        B.T.tocsr(),
+        spec.unit_displacement(),
+        k,
+        spec.free_mask(spec.kept, np.isin(np.arange(spec.packing.n), [spec.anchor])),
+    )
     return B[:, f].tocsr(), k, K.tocsc(), b
 
 
@@ -30,7 +34,8 @@ def test_factor_and_solve_equal_dense(system):
     for j in range(F.n):
         L[F.Li[F.Lp[j] : F.Lp[j + 1]], j] = F.Lx[F.Lp[j] : F.Lp[j + 1]]
     Kd = K.toarray()
-    assert np.allclose(L @ np.diag(F.D) @ L.T, Kd[np.ix_(F.P, F.P)], rtol=0, atol=1e-12 * abs(Kd).max())
+    tol = 1e-12 * abs(Kd).max()
+    assert np.allclose(L @ np.diag(F.D) @ L.T, Kd[np.ix_(F.P, F.P)], rtol=0, atol=tol)
     x = np.linalg.solve(Kd, b)
     assert np.allclose(F.solve(b), x, rtol=1e-10, atol=1e-12 * abs(x).max())
     X = np.column_stack([b, 2 * b])

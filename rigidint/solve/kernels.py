@@ -3,7 +3,8 @@
 For large specimens the two sparse products of ``Engine._forces`` (q = k B u, r = B^T q) and the
 right-hand side's norm cost more than the Python around them; this loop reads the interface
 geometry once and gives the interface forces, the nodal forces r (reactions on prescribed DOFs,
-the equilibrium residual on free ones). Same formulas as assembly.py; tested equal to the sparse products.
+the equilibrium residual on free ones). Same formulas as assembly.py; tested equal to the sparse
+products.
 """
 
 from __future__ import annotations
