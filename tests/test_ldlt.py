@@ -78,6 +78,23 @@ def test_own_factorization_equals_cholmods(system):
     assert np.allclose(F.D, own.D, rtol=1e-12)
 
 
+def test_ordered_by_particles_solves_the_same(system):
+    """The particle-block ordering (the cholmod engine's): each particle's DOFs stay together,
+    and the factor solves the same system."""
+    _, _, K, b = system
+    blocks = np.arange(K.shape[0]) // 3
+    F = LDLFactor(K, blocks=blocks)
+    pos = np.empty(F.n, np.int64)
+    pos[F.P] = np.arange(F.n)
+    span = np.zeros(blocks.max() + 1, np.int64)
+    np.maximum.at(span, blocks, pos)
+    low = np.full(blocks.max() + 1, F.n)
+    np.minimum.at(low, blocks, pos)
+    assert np.array_equal(span - low + 1, np.bincount(blocks))  # a particle's DOFs in a row
+    x = np.linalg.solve(K.toarray(), b)
+    assert np.allclose(F.solve(b), x, rtol=1e-10, atol=1e-12 * abs(x).max())
+
+
 @pytest.mark.parametrize("order", [None, np.arange(2)])
 def test_not_positive_definite_is_refused(order):
     A = np.array([[1.0, 2.0], [2.0, 1.0]])

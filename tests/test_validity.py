@@ -214,6 +214,42 @@ def test_resource_guard_estimates_the_count_and_refuses_what_does_not_fit(tmp_pa
     assert len(err.strip().splitlines()) == 1 and "--force" in err
 
 
+def test_guard_estimates_the_factor_fill_after_ordering():
+    """The factor's entries from the ordered particle graph (no numeric work) match the cholmod
+    engine's factor; a factor that would not fit is refused in one line unless forced."""
+    from rigidint.solve import guard
+
+    spec = lattice_specimen(30, 30)
+    est = guard.check_factor(spec, available=64e9, above=0)
+    assert est is not None and est.particles == spec.n_kept
+    if "cholmod" in available_engines():
+        eng = Engine(spec, StopRules(max_events=1), "cholmod")
+        actual = eng.numerics()["factor_entries"]
+        assert 0.85 < est.entries / actual < 1.15
+    assert est.memory_bytes == guard.PER_PARTICLE * est.particles + guard.PER_ENTRY * est.entries
+    ref = guard.factor_estimate(spec, "reference")
+    assert ref.memory_bytes > est.memory_bytes  # SuperLU keeps L and U
+    with pytest.raises(RigidintError, match="too large.*--force"):
+        guard.check_factor(spec, available=est.memory_bytes, above=0)
+    with guard.forced():
+        assert guard.check_factor(spec, available=1.0, above=0) == est
+    assert guard.check_factor(spec, available=1.0) is None  # small: not analyzed
+
+
+def test_a_factor_too_large_is_refused_on_the_command_line(tmp_path, capsys, monkeypatch):
+    from rigidint.solve import guard
+
+    monkeypatch.setattr(guard, "ANALYZE_ABOVE", 0)
+    monkeypatch.setattr(guard, "PER_ENTRY", 1e15)  # any factor is too large now
+    out = tmp_path / "o"
+    assert main(["run", "paper1987", "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "--force" in err and "factor" in err
+    assert not out.exists()
+    assert main(["run", "paper1987", "--out", str(out), "--quiet", "--force"]) == 0
+    assert (out / "events.csv").exists()
+
+
 def test_progress_bars_only_on_a_terminal(capsys):
     from rigidint.cli import progress
 

@@ -7,6 +7,7 @@ import argparse
 from ..api import Simulation
 from ..errors import RigidintError
 from ..io.outputs import OutputDir, write_events, write_interfaces, write_json, write_particles
+from ..solve import guard
 from ..solve.guard import check_resources
 from ..solve.names import ENGINES
 from . import progress as bars
@@ -73,7 +74,7 @@ def main(args: argparse.Namespace) -> int:
         out = OutputDir(args.out, force=args.force)
     try:
         on = bars.enabled(args.quiet)
-        with bars.stage("building and factorizing", on):
+        with bars.stage("building and factorizing", on), guard.forced(args.force):
             sim = Simulation(scene, engine=args.engine)
         interrupted = run_to_end(sim, bars.EventBar(sim, on)) or signals.received()
         with signals.deferred(raise_after=False):  # the write is never cut in half

@@ -47,10 +47,6 @@ except ImportError:
 HOLD_MAX = 600
 
 
-def _ldl_factor(A) -> LDLFactor:
-    return LDLFactor(A)
-
-
 class CholmodSolver:
     name = "cholmod"
     #: the engine may pass ``changed`` rows with a smaller free set (particles that left)
@@ -98,7 +94,11 @@ class CholmodSolver:
         self.Bf = self.B[:, f].tocsr()
         self.diag = np.asarray(self.Bf.multiply(self.Bf).T @ k)  # K_FF's diagonal
         self.k = k.copy()
-        u, pins, fac = pinned_solve(self.B, self.Bt, self.u0, k, free, pins, factor=_ldl_factor)
+
+        def factor(A) -> LDLFactor:  # ordered by particles (ldlt.block_order)
+            return LDLFactor(A, blocks=f // 3)
+
+        u, pins, fac = pinned_solve(self.B, self.Bt, self.u0, k, free, pins, factor=factor)
         self._factor, self._pins, self._pin_free, self.extra = fac, pins, free.copy(), []
         self.x = u[f]
         self.held = 0

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import RigidintError
 from ..model.specimen import Specimen
-from . import checks
+from . import checks, guard
 from .assembly import kinematic_matrix, row_stiffness
 from .capture import CAUGHT
 from .events import Event, StopRules
@@ -92,6 +92,9 @@ class Engine:
         self.Bt = self.B.T.tocsr()
         N, m = spec.packing.n, spec.m
         self.u0 = spec.unit_displacement()
+        #: the factor's fill after ordering, before any factorization: a specimen whose factor
+        #: would not fit in memory is refused here (guard.py; None for small specimens)
+        self.fill = guard.check_factor(spec, solver)
         #: the linear algebra (``solver`` names it: the scene's run.engine, --engine)
         self.solver: Solver = make_solver(solver, self.B, self.u0)
         self.rigidity = Rigidity(spec)
@@ -364,6 +367,8 @@ class Engine:
             "resolves": self.num.resolves,
             "fresh_starts": self.num.fresh_starts,
             "solver_messages_captured": CAUGHT["messages"] - self.num.caught0,
+            "factor_entries": int(getattr(getattr(sv, "_factor", None), "nnz", 0)),
+            "factor_entries_estimated": self.fill.entries if self.fill is not None else 0,
         }
 
     @property

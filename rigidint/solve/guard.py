@@ -1,4 +1,5 @@
-"""A resource guard: estimate a run's memory and time from the particle count before building.
+"""A resource guard: estimate a run's memory and time from the particle count before building,
+and from the factor's fill after ordering before the first factorization.
 
 The particle count comes from the scene before anything is packed: the paper's gradation has 264
 discs; a Fuller gradation fills ``aggregate_fraction`` (about 0.8 when "auto") of the specimen
@@ -8,13 +9,28 @@ particle at the peak (the network, B, the factor of K_FF with its fill after ord
 per-event vectors; 1e6 discs took 12.3 GB) and, per event, about one solve with the factor.
 A run whose estimate exceeds the memory the machine has available is refused before anything is
 built, unless forced.
+
+Once the specimen is built (before any numeric factorization), ``check_factor`` estimates the
+factor itself: CHOLMOD's fill-reducing ordering of the particle graph (N nodes: nine times
+cheaper than the DOF graph) and the elimination tree's column counts (ldlt.symbolic) give the
+entries of L without computing any; a particle column with c entries below the diagonal is 3
+DOF columns with 3c + 2, 3c + 1 and 3c (nnz = 9 sum c + 3 N), and the flops of the
+factorization are about the sum of their squares. Memory = PER_PARTICLE * N + PER_ENTRY * nnz,
+both measured (``rigidint bench``'s sizes and the square lattices, peak resident memory). A run
+whose factor would not fit is refused with one line (exit 2) unless ``--force``
+(``forced()``, which the command line sets).
 """
 
 from __future__ import annotations
 
 import math
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
+
+import numpy as np
 
 from ..errors import RigidintError
 
@@ -94,6 +110,114 @@ def check_resources(scene, force: bool = False, available: float | None = None) 
     est = estimate(scene)
     avail = available_memory() if available is None else available
     if not force and est.memory_bytes > MEMORY_FRACTION * avail:
+        raise RigidintError(
+            f"specimen: too large for this machine: {est.describe()}, but only "
+            f"{avail / 1e9:.3g} GB of memory are available; make the specimen smaller or "
+            "d_min larger, or pass --force to try anyway"
+        )
+    return est
+
+
+# -- the factor's fill after ordering -----------------------------------------------------------
+
+#: bytes per particle besides the factor (packing, network, B, K, the per-event vectors), and per
+#: entry of L at the peak (the factor, CHOLMOD's while it is taken over, the one of the first
+#: attempt that the mechanism search keeps), measured: docs/bench.md, "Resource guard"
+PER_PARTICLE = 6_000
+PER_ENTRY = 48
+#: the reference engine factorizes with SuperLU: L and U
+REFERENCE_ENTRY = 2 * PER_ENTRY
+#: seconds per flop of the factorization (the whole setup: assembly, the mechanism search and
+#: the factorization; measured 17 s at 1e5 particles) and per entry of L and pass of a solve
+FLOP_S = 3e-9
+ENTRY_S = 1.0e-9
+#: specimens with fewer particles than this are not analyzed (their factor is a few MB)
+ANALYZE_ABOVE = 20_000
+
+_FORCED: ContextVar[bool] = ContextVar("rigidint_guard_forced", default=False)
+
+
+@contextmanager
+def forced(on: bool = True) -> Iterator[None]:
+    """Within this block ``check_factor`` reports but never refuses (``--force``)."""
+    token = _FORCED.set(on)
+    try:
+        yield
+    finally:
+        _FORCED.reset(token)
+
+
+@dataclass(frozen=True)
+class FactorEstimate:
+    particles: int
+    entries: int  # entries of L below the diagonal, DOF level
+    memory_bytes: float
+    factor_s: float
+    solve_s: float  # one solve (forward and backward)
+
+    def describe(self) -> str:
+        return (
+            f"{self.particles:,} particles, a factor of {self.entries / 1e6:.3g} M entries: "
+            f"about {self.memory_bytes / 1e9:.3g} GB, {self.factor_s:.2g} s to set up and "
+            f"{1e3 * self.solve_s:.2g} ms per solve"
+        )
+
+
+def particle_fill(i: np.ndarray, j: np.ndarray, n: int) -> np.ndarray:
+    """(n,) entries below the diagonal of each column of the Cholesky factor of the particle
+    graph (edges i-j), in CHOLMOD's fill-reducing order (the graph's own order without it)."""
+    from scipy.sparse import coo_matrix, identity
+
+    from .ldlt import symbolic
+
+    g = coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n)).tocsc()
+    g = (g + g.T + identity(n, format="csc")).tocsc()
+    g.sort_indices()
+    try:
+        from sksparse.cholmod import analyze
+
+        from .capture import quiet
+
+        with quiet():
+            P = np.asarray(analyze(g, mode="simplicial").P(), np.int64)
+    except ImportError:  # pragma: no cover - without CHOLMOD the graph's order (more fill)
+        P = np.arange(n, dtype=np.int64)
+    Pinv = np.empty(n, np.int64)
+    Pinv[P] = np.arange(n)
+    _, Lp = symbolic(n, g.indptr.astype(np.int64), g.indices.astype(np.int64), P, Pinv)
+    return np.diff(Lp)
+
+
+def factor_estimate(spec, engine: str = "auto") -> FactorEstimate:
+    """Memory and time of a run on the built specimen, from its factor's fill after ordering."""
+    keep = np.flatnonzero(spec.kept)
+    pos = np.full(spec.packing.n, -1, np.int64)
+    pos[keep] = np.arange(len(keep))
+    live = spec.kept[spec.i] & spec.kept[spec.j]
+    c = particle_fill(pos[spec.i[live]], pos[spec.j[live]], len(keep)).astype(float)
+    entries = int(9 * c.sum() + 3 * len(keep))
+    flops = float(np.sum((3 * c + 2) ** 2 + (3 * c + 1) ** 2 + (3 * c) ** 2))
+    per_entry = REFERENCE_ENTRY if engine == "reference" else PER_ENTRY
+    return FactorEstimate(
+        len(keep),
+        entries,
+        PER_PARTICLE * len(keep) + per_entry * entries,
+        FLOP_S * flops,
+        2 * ENTRY_S * entries,
+    )
+
+
+def check_factor(
+    spec, engine: str = "auto", available: float | None = None, above: int | None = None
+):
+    """Refuse (one line) a built specimen whose factor would not fit in the memory available,
+    unless forced (``forced()``); returns the estimate (None below ``above`` particles,
+    default ANALYZE_ABOVE)."""
+    if spec.n_kept < (ANALYZE_ABOVE if above is None else above):
+        return None
+    est = factor_estimate(spec, engine)
+    avail = available_memory() if available is None else available
+    if not _FORCED.get() and est.memory_bytes > MEMORY_FRACTION * avail:
         raise RigidintError(
             f"specimen: too large for this machine: {est.describe()}, but only "
             f"{avail / 1e9:.3g} GB of memory are available; make the specimen smaller or "
