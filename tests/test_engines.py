@@ -163,10 +163,11 @@ def test_bench_rows_on_a_packing_with_mechanisms():
 
     out = bench_size("tiny-lowcoord", lambda: low_coordination(500, 1), 30, 10, 1)
     modes = {m["mode"]: m for m in out["modes"]}
-    assert out["solve_s"] > 0 and modes["reference"]["events"] == 10
+    assert out["cold_solve_s"] > 0 and out["solve_s"] > 0 and modes["reference"]["events"] == 10
     for name in FAST:
         row = modes[f"{name} (exact)"]
         assert row["events"] == 30 and row["first_differing_event"] is None
+        assert row["per_event_over_solve"] > 0 and row["per_event_over_cold_solve"] > 0
         # this packing softens 1e4-fold within 30 events: per event, the conditioning's limit
         # (P/w agrees to 1e-9 of P0: tests/test_validity.py)
         assert row["max_rel_err_P_peak"] < 1e-5

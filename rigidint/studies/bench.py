@@ -47,11 +47,17 @@ def generated_scene(n: int):
     )
 
 
-def solve_time(eng: Engine, repeat: int = 5) -> float:
+#: bytes of other memory read before each "cold" solve (more than any factor here: the factor
+#: is then read from memory, as in a run, where the rest of each event's work comes between)
+COLD_BYTES = 64 << 20
+
+
+def solve_time(eng: Engine, repeat: int = 9, cold: bool = False) -> float:
     """Seconds for one solve with a factor of the current state (median), the fastest of the
     factorizations at hand: the engine's compiled LDL^T (cholmod engine), CHOLMOD's own simplicial
     solve, and cholespy's supernodal one (lowrank engine), mechanisms pinned as the engine pins
-    them."""
+    them. Warm: back to back (the factor stays in the caches); ``cold``: each after reading
+    COLD_BYTES of other memory."""
     from ..solve import cholmod
     from ..solve.assembly import row_stiffness
     from ..solve.linalg import pinned_solve
@@ -72,11 +78,14 @@ def solve_time(eng: Engine, repeat: int = 5) -> float:
 
         factors += [LDLFactor, simplicial]
     b = np.random.default_rng(0).normal(size=int(free.sum()))
+    other = np.ones(COLD_BYTES // 8) if cold else None
     best = np.inf
     for factor in factors:
         _, _, lu = pinned_solve(eng.B, eng.Bt, eng.u0, k, free, factor=factor)
         ts = []
         for _ in range(repeat):
+            if other is not None:
+                other.sum()
             t = time.perf_counter()
             lu.solve(b)
             ts.append(time.perf_counter() - t)
@@ -91,16 +100,24 @@ class _Solve:
         self.solve = F
 
 
-def timed_run(spec, stop, engine="auto", batch_tol=0.0, repeat=1):
+def timed_run(spec, stop, engine="auto", batch_tol=0.0, repeat=1, solves=False):
+    """(engine, events, median seconds of the run[, ratios]): with ``solves``, after each repeat
+    one solve of its final state is timed too (``solve_time``) and the per-event time over it
+    is kept per repeat, so that each ratio pairs a run with a solve at the same machine load."""
     best = None
-    times = []
+    times, ratios = [], []
     for _ in range(repeat):
         eng = Engine(spec, stop, engine, batch_tol=batch_tol)
         t = time.perf_counter()
         hist = list(eng.run())
         times.append(time.perf_counter() - t)
+        if solves and hist:
+            per = times[-1] / len(hist)
+            ratios.append((per / solve_time(eng), per / solve_time(eng, cold=True)))
         best = (eng, hist)
     assert best is not None
+    if solves:
+        return best[0], best[1], statistics.median(times), ratios
     return best[0], best[1], statistics.median(times)
 
 
@@ -139,13 +156,14 @@ def bench_size(label, scene, n_exact, n_ref, repeat) -> dict[str, Any]:
         "modes": [],
     }
     stop = StopRules(max_events=n_exact, w_max_over_peak=6.0 if label == "paper" else None)
-    exact = {}
+    exact, paired = {}, {}
     for name in available_engines()[1:]:
-        exact[name] = timed_run(spec, stop, name, repeat=repeat)
+        *exact[name], paired[name] = timed_run(spec, stop, name, repeat=repeat, solves=True)
     best = min(exact, key=lambda nm: exact[nm][2])
     eng_fast, fast, t_fast = exact[best]
     t_solve = solve_time(eng_fast)
-    out["solve_s"] = t_solve
+    t_cold = solve_time(eng_fast, cold=True)
+    out["solve_s"], out["cold_solve_s"] = t_solve, t_cold
     n_ref = min(n_ref, len(fast))
     eng_ref, ref, t_ref = timed_run(spec, StopRules(max_events=n_ref), "reference")
     ref_rate = len(ref) / t_ref
@@ -182,6 +200,13 @@ def bench_size(label, scene, n_exact, n_ref, repeat) -> dict[str, Any]:
         k = len(hist)
         rate = k / tt if tt > 0 else float("inf")
         cracks = sum(len(e.cracked) for e in hist)
+        engine_name = name.split(" ")[0]
+        ratio = (tt / k) / t_solve if k else None
+        ratio_cold = (tt / k) / t_cold if k else None
+        if name.endswith("(exact)") and paired.get(engine_name):
+            # each repeat over a solve timed right after it (the same machine load)
+            ratio = statistics.median(r[0] for r in paired[engine_name])
+            ratio_cold = statistics.median(r[1] for r in paired[engine_name])
         out["modes"].append(
             {
                 "mode": name,
@@ -189,7 +214,8 @@ def bench_size(label, scene, n_exact, n_ref, repeat) -> dict[str, Any]:
                 "cracked": cracks,
                 "time_s": tt,
                 "events_per_s": rate,
-                "per_event_over_solve": (tt / k) / t_solve if k else None,
+                "per_event_over_solve": ratio,
+                "per_event_over_cold_solve": ratio_cold,
                 "speedup_vs_reference": rate / ref_rate,
                 **err,
             }
@@ -201,9 +227,9 @@ def bench_size(label, scene, n_exact, n_ref, repeat) -> dict[str, Any]:
 
 def table(results) -> str:
     lines = [
-        "| size | DOF | mode | events | events/s | per event / one solve | x reference | "
-        "max rel err P_peak | first differing event |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| size | DOF | mode | events | events/s | per event / one solve | "
+        "per event / one cold solve | x reference | max rel err P_peak | first differing event |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in results:
         for m in r["modes"]:
@@ -212,6 +238,7 @@ def table(results) -> str:
             lines.append(
                 f"| {r['size']} | {r['dof']} | {m['mode']} | {m['events']} | "
                 f"{m['events_per_s']:.0f} | {m['per_event_over_solve']:.2f} | "
+                f"{m['per_event_over_cold_solve']:.2f} | "
                 f"{m['speedup_vs_reference']:.1f} | {err:.1e}{extra} | "
                 f"{m['first_differing_event'] or '-'} |"
             )
