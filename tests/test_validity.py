@@ -226,7 +226,8 @@ def test_guard_estimates_the_factor_fill_after_ordering():
         eng = Engine(spec, StopRules(max_events=1), "cholmod")
         actual = eng.numerics()["factor_entries"]
         assert 0.85 < est.entries / actual < 1.15
-    assert est.memory_bytes == guard.PER_PARTICLE * est.particles + guard.PER_ENTRY * est.entries
+    per = guard.PER_PARTICLE * est.particles + guard.PER_ENTRY * est.entries
+    assert est.memory_bytes == guard.BASE_BYTES + per
     ref = guard.factor_estimate(spec, "reference")
     assert ref.memory_bytes > est.memory_bytes  # SuperLU keeps L and U
     with pytest.raises(RigidintError, match="too large.*--force"):

@@ -15,7 +15,7 @@ factor itself: CHOLMOD's fill-reducing ordering of the particle graph (N nodes: 
 cheaper than the DOF graph) and the elimination tree's column counts (ldlt.symbolic) give the
 entries of L without computing any; a particle column with c entries below the diagonal is 3
 DOF columns with 3c + 2, 3c + 1 and 3c (nnz = 9 sum c + 3 N), and the flops of the
-factorization are about the sum of their squares. Memory = PER_PARTICLE * N + PER_ENTRY * nnz,
+factorization are about the sum of their squares. Memory = BASE_BYTES + PER_PARTICLE * N + PER_ENTRY * nnz,
 both measured (``rigidint bench``'s sizes and the square lattices, peak resident memory). A run
 whose factor would not fit is refused with one line (exit 2) unless ``--force``
 (``forced()``, which the command line sets).
@@ -125,6 +125,8 @@ def check_resources(scene, force: bool = False, available: float | None = None) 
 #: attempt that the mechanism search keeps), measured: docs/bench.md, "Resource guard"
 PER_PARTICLE = 6_000
 PER_ENTRY = 48
+#: the interpreter with numpy, scipy, numba and CHOLMOD loaded (measured: 0.2 GB)
+BASE_BYTES = 200e6
 #: the reference engine factorizes with SuperLU: L and U
 REFERENCE_ENTRY = 2 * PER_ENTRY
 #: seconds per flop of the factorization (the whole setup: assembly, the mechanism search and
@@ -201,7 +203,7 @@ def factor_estimate(spec, engine: str = "auto") -> FactorEstimate:
     return FactorEstimate(
         len(keep),
         entries,
-        PER_PARTICLE * len(keep) + per_entry * entries,
+        BASE_BYTES + PER_PARTICLE * len(keep) + per_entry * entries,
         FLOP_S * flops,
         2 * ENTRY_S * entries,
     )

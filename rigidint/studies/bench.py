@@ -311,3 +311,104 @@ def run_benchmark(wanted: list[str], out: Path, repeat: int = 3, big: bool = Fal
     print(table(results))
     print(f"-> {out}/bench.json, bench.md, bench.png")
     return results
+
+
+# -- the resource guard's calibration (docs/bench.md, "Resource guard") -------------------------
+
+#: (kind, particles): Fuller specimens as in the bench, and square lattices of equal discs
+GUARD_SIZES = [
+    ("fuller", 3000),
+    ("fuller", 10000),
+    ("lattice", 10000),
+    ("fuller", 30000),
+    ("fuller", 100000),
+    ("lattice", 100000),
+]
+
+
+def lattice_specimen(n: int):
+    """About n equal discs (r 0.45 in) on a square lattice of 1 in, beta 1.2, a notch a quarter
+    deep: four hinges per disc, a rotation mechanism of the whole lattice (issue 10's 1e5 case)."""
+    from ..model.network import build_network
+    from ..model.packing import Packing
+    from ..model.specimen import Material, Notch, build_specimen
+
+    s = int(round(np.sqrt(n)))
+    g = np.arange(s) + 0.5
+    X, Y = np.meshgrid(g, g)
+    x = np.column_stack([X.ravel(), Y.ravel()])
+    p = Packing(x=x, r=np.full(s * s, 0.45), width=float(s), height=float(s))
+    return build_specimen(p, build_network(p, 1.2), Material(), Notch(s / 4))
+
+
+def guard_probe(kind: str, n: int, events: int = 5) -> dict[str, Any]:
+    """One size in this process: the guard's estimate against the default engine's setup (peak
+    resident memory, seconds, the factor's entries) and a few events."""
+    import resource
+
+    from ..solve import guard
+
+    t = time.perf_counter()
+    spec = lattice_specimen(n) if kind == "lattice" else build(generated_scene(n))
+    build_s = time.perf_counter() - t
+    t = time.perf_counter()
+    est = guard.factor_estimate(spec)
+    estimate_s = time.perf_counter() - t
+    t = time.perf_counter()
+    with guard.forced():
+        eng = Engine(spec, StopRules(max_events=events))
+    setup_s = time.perf_counter() - t
+    t = time.perf_counter()
+    hist = list(eng.run())
+    run_s = time.perf_counter() - t
+    num = eng.numerics()
+    return {
+        "kind": kind,
+        "particles": spec.n_kept,
+        "engine": eng.solver.name,
+        "entries": num["factor_entries"],
+        "entries_estimated": est.entries,
+        "peak_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
+        "memory_estimated": est.memory_bytes,
+        "setup_s": setup_s,
+        "setup_estimated_s": est.factor_s,
+        "estimate_s": estimate_s,
+        "build_s": build_s,
+        "events": len(hist),
+        "events_s": run_s,
+        "mechanisms_pinned": num["mechanisms_pinned"],
+    }
+
+
+def guard_table(sizes=None) -> str:
+    """Each size in a fresh process (its own peak memory):
+
+    python -c "from rigidint.studies.bench import guard_table; print(guard_table())"
+    """
+    import subprocess
+    import sys
+
+    rows = []
+    for kind, n in sizes or GUARD_SIZES:
+        code = (
+            "import json; from rigidint.studies.bench import guard_probe; "
+            f"print(json.dumps(guard_probe({kind!r}, {n})))"
+        )
+        out = subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, check=True
+        ).stdout
+        rows.append(json.loads(out.strip().splitlines()[-1]))
+    lines = [
+        "| packing | particles | factor entries (M): estimated / actual | peak memory (GB): "
+        "estimated / measured | setup (s): estimated / measured | estimate took (s) | "
+        "5 events (s) | mechanisms pinned |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['kind']} | {r['particles']:,} | {r['entries_estimated'] / 1e6:.3g} / "
+            f"{r['entries'] / 1e6:.3g} | {r['memory_estimated'] / 1e9:.2f} / "
+            f"{r['peak_bytes'] / 1e9:.2f} | {r['setup_estimated_s']:.2g} / {r['setup_s']:.2g} | "
+            f"{r['estimate_s']:.2g} | {r['events_s']:.2g} | {r['mechanisms_pinned']} |"
+        )
+    return "\n".join(lines)
