@@ -15,10 +15,11 @@ factor itself: CHOLMOD's fill-reducing ordering of the particle graph (N nodes: 
 cheaper than the DOF graph) and the elimination tree's column counts (ldlt.symbolic) give the
 entries of L without computing any; a particle column with c entries below the diagonal is 3
 DOF columns with 3c + 2, 3c + 1 and 3c (nnz = 9 sum c + 3 N), and the flops of the
-factorization are about the sum of their squares. Memory = BASE_BYTES + PER_PARTICLE * N + PER_ENTRY * nnz,
-both measured (``rigidint bench``'s sizes and the square lattices, peak resident memory). A run
-whose factor would not fit is refused with one line (exit 2) unless ``--force``
-(``forced()``, which the command line sets).
+factorization are about the sum of their squares. The cholmod engine orders its factor the
+same way (ldlt.block_order), so the estimate is its factor to a few per cent. Memory =
+BASE_BYTES + PER_PARTICLE * N + PER_ENTRY * nnz, all measured (``bench.guard_table``: peak
+resident memory of the default engine's setup). A run whose factor would not fit is refused
+with one line (exit 2) unless ``--force`` (``forced()``, which the command line sets).
 """
 
 from __future__ import annotations
