@@ -4,7 +4,8 @@ For the paper scene and generated Fuller-graded specimens of about 3k, 10k and 3
 (100k with --big): events per second, total time, per-event time over the time of one solve with
 the current factor (the distance to the floor), and the error against the exact reference over
 the same events. The reference runs in the same process on the same specimen (fewer events for
-the big sizes), so the ratios hold on a noisy machine.
+the big sizes), so the ratios hold on a noisy machine; runs and solves are timed in CPU time
+(``clock``).
 """
 
 from __future__ import annotations
@@ -23,6 +24,11 @@ from ..solve.engine import Engine
 from ..solve.events import StopRules
 from ..solve.linalg import fast_factorize
 from ..solve.solvers import available_engines
+
+#: the clock of every run and solve timed here: this process's CPU time, so that other work on a
+#: shared machine does not count (the code timed is single-threaded; the load still shows in the
+#: caches it evicts)
+clock = time.process_time
 
 #: particles per in^2 of the generated specimens (Fuller d 0.25-1 in, q 0.5, filled: ~0.81)
 DENSITY = 4.88
@@ -86,9 +92,9 @@ def solve_time(eng: Engine, repeat: int = 9, cold: bool = False) -> float:
         for _ in range(repeat):
             if other is not None:
                 other.sum()
-            t = time.perf_counter()
+            t = clock()
             lu.solve(b)
-            ts.append(time.perf_counter() - t)
+            ts.append(clock() - t)
         best = min(best, statistics.median(ts))
     return float(best)
 
@@ -108,9 +114,9 @@ def timed_run(spec, stop, engine="auto", batch_tol=0.0, repeat=1, solves=False):
     times, ratios = [], []
     for _ in range(repeat):
         eng = Engine(spec, stop, engine, batch_tol=batch_tol)
-        t = time.perf_counter()
+        t = clock()
         hist = list(eng.run())
-        times.append(time.perf_counter() - t)
+        times.append(clock() - t)
         if solves and hist:
             per = times[-1] / len(hist)
             ratios.append((per / solve_time(eng), per / solve_time(eng, cold=True)))

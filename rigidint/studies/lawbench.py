@@ -1,6 +1,7 @@
 """The bench's 3k row with each interface law (docs/bench.md, "Interface laws"): per-event time
-of the exact fast engine against the brittle paper law on the same specimen in the same process,
-and the largest relative difference of P_peak from the reference engine over its first events.
+(CPU time) of the exact fast engine against the brittle paper law on the same specimen in the
+same process, and the largest relative difference of P_peak from the reference engine over its
+first events.
 
     python -c "from rigidint.studies.lawbench import table; print(table(repeat=5))"
 """
@@ -8,7 +9,6 @@ and the largest relative difference of P_peak from the reference engine over its
 from __future__ import annotations
 
 import statistics
-import time
 from typing import Any
 
 from ..model.pipeline import build
@@ -16,7 +16,7 @@ from ..solve.engine import Engine
 from ..solve.events import StopRules
 from ..solve.laws import LawParams
 from ..solve.solvers import available_engines
-from .bench import generated_scene
+from .bench import clock, generated_scene
 
 LAWS: dict[str, LawParams] = {
     "brittle (paper)": LawParams(),
@@ -41,9 +41,9 @@ def measure(
     for _ in range(repeat):
         for name, law in LAWS.items():
             eng = Engine(spec, StopRules(max_events=events), engine, law=law)
-            t = time.perf_counter()
+            t = clock()
             hists[name] = list(eng.run())
-            times[name].append((time.perf_counter() - t) / max(len(hists[name]), 1))
+            times[name].append((clock() - t) / max(len(hists[name]), 1))
     for name, law in LAWS.items():
         hist = hists[name]
         ref = list(Engine(spec, StopRules(max_events=ref_events), "reference", law=law).run())
