@@ -171,3 +171,16 @@ def test_bench_rows_on_a_packing_with_mechanisms():
         # this packing softens 1e4-fold within 30 events: per event, the conditioning's limit
         # (P/w agrees to 1e-9 of P0: tests/test_validity.py)
         assert row["max_rel_err_P_peak"] < 1e-5
+
+
+@pytest.mark.skipif("cholmod" not in FAST, reason="the breakdown times the cholmod engine")
+def test_event_breakdown_accounts_for_the_event():
+    """docs/bench.md's breakdown: the timed parts and the rest add up to the event."""
+    from rigidint.studies.bench import event_breakdown
+
+    table = event_breakdown(n=800, events=30, repeat=1)
+    rows = [r.split("|")[1:-1] for r in table.splitlines()[2:]]
+    ms = {name.strip(" *"): float(v.strip(" *")) for name, v, _ in rows}
+    parts = [v for k, v in ms.items() if k not in ("one event", "one warm solve")]
+    assert all(v >= 0 for v in parts[:-1]) and ms["one warm solve"] > 0
+    assert sum(parts) == pytest.approx(ms["one event"], abs=2e-3)

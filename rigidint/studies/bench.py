@@ -418,3 +418,59 @@ def guard_table(sizes=None) -> str:
             f"{r['estimate_s']:.2g} | {r['events_s']:.2g} | {r['mechanisms_pinned']} |"
         )
     return "\n".join(lines)
+
+
+def _timed(fn, key: str, acc: dict[str, float]):
+    """``fn``, its CPU time added to acc[key] at each call."""
+
+    def call(*a, **kw):
+        t = clock()
+        out = fn(*a, **kw)
+        acc[key] = acc.get(key, 0.0) + clock() - t
+        return out
+
+    return call
+
+
+def event_breakdown(n: int = 10000, events: int = 400, repeat: int = 3) -> str:
+    """Where one event's CPU time goes with the cholmod engine on the bench's ``n`` packing
+    (docs/bench.md): median of ``repeat`` runs, over one warm solve of the final state.
+
+    python -c "from rigidint.studies.bench import event_breakdown; print(event_breakdown())"
+    """
+    spec = build(generated_scene(n))
+    parts = {
+        "quad": "denominator: forward solve on the row's path",
+        "update": "rank-one update of the factor on the path",
+        "sparse_solve": "new solution: forward on the paths, full backward solve",
+    }
+    runs = []
+    for _ in range(repeat):
+        acc: dict[str, float] = {}
+        eng = Engine(spec, StopRules(max_events=events), "cholmod")
+
+        F = eng.solver._factor  # type: ignore[attr-defined]
+        for name, key in parts.items():
+            setattr(F, name, _timed(getattr(F, name), key, acc))
+        forces = "force pass and equilibrium residual"
+        eng._forces = _timed(eng._forces, forces, acc)  # type: ignore[method-assign]
+        t = clock()
+        hist = list(eng.run())
+        total = (clock() - t) / len(hist)
+        runs.append((total, {k: v / len(hist) for k, v in acc.items()}))
+    one = solve_time(eng)
+    total = statistics.median(r[0] for r in runs)
+    lines = ["| part of one event | ms | solves |", "|---|---|---|"]
+    named = 0.0
+    for key in [*parts.values(), "force pass and equilibrium residual"]:
+        v = statistics.median(r[1].get(key, 0.0) for r in runs)
+        named += v
+        lines.append(f"| {key} | {1e3 * v:.3f} | {v / one:.2f} |")
+    rest = total - named
+    lines.append(
+        f"| the rest (ratios, argmax, rigidity, checks, Python) | {1e3 * rest:.3f} | "
+        f"{rest / one:.2f} |"
+    )
+    lines.append(f"| **one event** | **{1e3 * total:.3f}** | **{total / one:.2f}** |")
+    lines.append(f"| one warm solve | {1e3 * one:.3f} | 1 |")
+    return "\n".join(lines)
