@@ -12,8 +12,8 @@ from .names import ENGINES
 
 __all__ = ["ENGINES", "available_engines", "make_solver"]
 
-#: below this many DOF the product-form updates beat CHOLMOD's (measured: the paper scene,
-#: 786 DOF, runs 4,790 events/s with lowrank and 3,580 with cholmod)
+#: below this many DOF the product-form updates beat the cholmod engine's (measured: the paper
+#: scene, 786 DOF, runs 5,740 events/s with lowrank and 4,219 with cholmod, CPU time)
 AUTO_CHOLMOD_DOF = 3000
 
 
