@@ -257,3 +257,36 @@ def test_contact_iteration_is_capped_with_an_error_naming_the_event(monkeypatch)
     sim = rigidint.Simulation(rigidint.load_scene("compression", {"run.max_events": 80}))
     with pytest.raises(RigidintError, match=r"interfaces.closure: event \d+: the contact"):
         sim.run()
+
+
+def test_too_brittle_interface_gets_the_regularized_strength_and_dissipates_G_F_A_t():
+    """g = G_F A t k_n / R_v^2 < 1/2: the strength is lowered to sqrt(2 G_F A t k_n) (crack band),
+    so the one tooth's snap releases exactly G_F A t; the rest keep R_v."""
+    spec = _chain()
+    area = spec.strength / spec.material.ft  # A t
+    g_paper = (spec.strength**2 / (2 * spec.kn)) / area  # the G_F at which g = 1/2, per interface
+    gf = float(np.sort(g_paper)[1]) * 0.999  # below the limit of all but the lowest one
+    eng = Engine(spec, StopRules(max_events=50), "reference", law=LawParams("linear", gf, 6))
+    law = eng.law
+    assert law is not None
+    snap = g_paper > gf
+    assert law.brittle == int(snap.sum()) == spec.m - 1
+    assert np.allclose(law.R[snap], np.sqrt(2 * gf * area[snap] * spec.kn[snap]), rtol=1e-14)
+    assert np.array_equal(law.R[~snap], spec.strength[~snap])
+    hist = list(eng.run())
+    weak = int(np.argmin(law.R))
+    assert hist[0].cracked == (weak,) and hist[0].P_peak == pytest.approx(law.R[weak], rel=1e-9)
+    # whichever fails (a snap or a full sawtooth), the chain dissipates G_F A t of it
+    failed = np.flatnonzero(eng.cracked)
+    assert len(failed) == 1
+    assert hist[-1].W_f == pytest.approx(gf * area[failed[0]], rel=1e-9)
+
+
+def test_each_interfaces_released_energy_sums_to_W_f():
+    """LawState.released_by (per interface) adds up to the run's W_f, with every option."""
+    for over in ({}, {"interfaces.cracked_shear": "drop"}, MC):
+        sim = rigidint.Simulation(_paper(**{"interfaces.softening": "linear"}, **over))
+        ev = sim.run()
+        by = sim.engine.law.released_by
+        assert by.sum() == pytest.approx(ev[-1].W_f, rel=1e-9)
+        assert np.all(by >= 0) and np.all(by[sim.engine.law.stage == 0] == 0)

@@ -17,8 +17,9 @@ tooth n-1 the normal stiffness is 0. The per-interface scale lambda (solved once
 makes the area under the sawtooth, ``sum_s k_s (v_s^2 - v_{s-1}^2) / 2``, equal ``G_F A t``
 exactly: the dissipated energy of a fully cracked interface does not depend on its size or
 stiffness. An interface whose elastic energy at peak ``R_v^2 / (2 k_n)`` already exceeds
-``G_F A t`` cannot dissipate that little by any sawtooth: it snaps in one tooth (``brittle``
-counts them).
+``G_F A t`` (``g = G_F A t k_n / R_v^2 < 1/2``) cannot dissipate that little by any sawtooth from
+R_v: its strength is lowered to ``sqrt(2 G_F A t k_n)`` (the crack band's regularized strength)
+and it snaps in one tooth, dissipating exactly ``G_F A t`` (``brittle`` counts them).
 
 **Shear failure** (``shear = "mohr_coulomb"``, ``cohesion`` c psi, ``friction`` mu): an interface
 that has not failed fails when ``|Q_t| >= c A t phi_s + mu max(-Q_n, 0)`` (phi_s = F_s / R_v, the
@@ -120,7 +121,7 @@ class LawState:
         m = spec.m
         self.kn0 = spec.kn  # (m,) lbf/in
         self.kt0 = spec.kt  # (m,) lbf/in
-        self.R = spec.strength  # (m,) lbf
+        self.R = spec.strength.copy()  # (m,) lbf: the tensile strength (regularized below)
         area = spec.network.A[spec.network_id] * spec.thickness  # (m,) in^2: A t
         soft = params.softening != "brittle"
         n = params.teeth if soft else 1
@@ -140,6 +141,10 @@ class LawState:
             snap = (g < 0.5) & np.isfinite(self.R)
             self.brittle = int(snap.sum())
             self.n_teeth[snap] = 1
+            # energy-regularized strength (Bazant-Oh's crack band for an element too large):
+            # an interface whose brittle snap R_v^2 / (2 k_n) would exceed G_F A t gets the
+            # strength sqrt(2 G_F A t k_n), so its one tooth dissipates exactly G_F A t
+            self.R[snap] = np.sqrt(2 * params.G_F * area[snap] * self.kn0[snap])
             if np.any(~snap):
                 self.scale[~snap] = solve_scale(g[~snap], self.F_hat, self.omega)
         self.inv_F = 1.0 / self.R  # (m,) 1/lbf: inverse strength of the current tooth
@@ -155,6 +160,9 @@ class LawState:
         self.log: list[tuple[np.ndarray, np.ndarray]] = []
         self.failed_log: list[np.ndarray] = []
         self.k_init = np.zeros(0)  # (2m,) row stiffness before the first event (engine sets it)
+        #: (m,) lbf in: the energy each interface's own springs released at its stiffness drops,
+        #: ``(k_old - k_new) v^2 / 2`` per row at the event's w_c; sums to the run's W_f
+        self.released_by = np.zeros(m)
         self.iterations = 0  # contact iterations in all
         self.cycles = 0  # events whose contact set cycled once (resolved by opening, see iterate)
 
@@ -219,13 +227,16 @@ class LawState:
         sum of (k_old - k_new) vbar^2 / 2 over the rows that lose stiffness, vbar from the w = 1
         state)."""
         p = self.params
+        # the event's w_c = 1 / (the crack's largest ratio), for the per-interface energy
+        tens = self._tension(Qn[crack], Qt[crack], crack)
+        Y = float(np.max(tens, initial=0.0))
         shear_fail = np.zeros(len(crack), bool)
         if p.shear == "mohr_coulomb":
             c = self.c_now[crack]
-            tens = self._tension(Qn[crack], Qt[crack], crack)
             with np.errstate(divide="ignore", invalid="ignore"):
                 sh = (np.abs(Qt[crack]) - p.friction * np.maximum(-Qn[crack], 0.0)) / c
             shear_fail = (c > 0) & (sh > tens)
+            Y = max(Y, float(np.max(np.where(c > 0, sh, -np.inf), initial=0.0)))
         self.stage[crack] += 1
         self.stage[crack[shear_fail]] = self.n_teeth[crack[shear_fail]]
         done = crack[self.stage[crack] >= self.n_teeth[crack]]
@@ -244,7 +255,10 @@ class LawState:
         with np.errstate(divide="ignore", invalid="ignore"):
             v = np.where(k_old > 0, q / k_old, 0.0)
         # released by the stiffness drops (a contact that stiffens a row dissipates nothing)
-        energy = float(np.sum(np.maximum(k_old - k[rows], 0.0) * v**2) / 2)
+        drop = np.maximum(k_old - k[rows], 0.0) * v**2 / 2
+        energy = float(np.sum(drop))
+        if Y > 0:
+            self.released_by[crack] += (drop[: len(crack)] + drop[len(crack) :]) / Y**2
         changed = rows[k[rows] != k_old]
         self.log.append((changed.copy(), k[changed].copy()))
         self.failed_log.append(done.copy())

@@ -1,0 +1,134 @@
+"""Where a tension specimen's dissipated energy goes (docs/mechanics.md, 5a).
+
+The energy released by a run (the work of P to separation, ``Event.energy_released``) splits
+exactly into
+
+- the **teeth**: what each interface's own springs released at the teeth it passed
+  (``LawState.released_by``; brittle: ``R_v^2 / (2 k_n)`` per cracked interface); their sum is
+  the run's ``W_f``;
+- the **redistribution**: released minus ``W_f``, the elastic energy of the rest of the specimen
+  let go at the sequentially linear jumps (a stiffness drop at fixed w: the specimen's energy
+  falls by more than the springs that dropped held).
+
+The teeth split further between the **crack path**, the cheapest set of damaged interfaces that
+separates the top from the bottom (a minimum cut with each interface's tooth energy as its
+capacity; intact interfaces cannot be cut), and the interfaces **off** it (microcracks beside
+and branches). The path's interfaces have a total area ``sum A t``; over the ligament's area
+``(W - a) t`` that is its **tortuosity** (1 for a straight crack along chords that all lie on the
+ligament).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import maximum_flow
+
+from ..model.specimen import Specimen
+from ..solve.engine import Engine
+from .fpz import cracks_to_separate
+
+MAX_INTACT = 16  # intact interfaces a crack path may cross (hinges of a separated specimen)
+SCALE = 2**20  # int32 capacities for the max-flow: energies as multiples of (total / SCALE)
+
+
+@dataclass(frozen=True)
+class EnergyBudget:
+    """A run's dissipated energy split by where it went; energies in lbf in, areas in in^2."""
+
+    released: float  # the work of P: sum over the events of w (P_peak - P_after) / 2
+    teeth: float  # released by the interfaces' own springs (= W_f)
+    on_path: float  # the teeth of the interfaces on the crack path
+    path_area: float  # sum of A t over the crack path's interfaces
+    ligament: float  # (W - a) t
+    path_interfaces: int
+    damaged: int  # interfaces that passed at least one tooth
+
+    @property
+    def off_path(self) -> float:
+        return self.teeth - self.on_path
+
+    @property
+    def redistribution(self) -> float:
+        return self.released - self.teeth
+
+    @property
+    def tortuosity(self) -> float:
+        return self.path_area / self.ligament
+
+    def shares(self, G_F: float) -> dict[str, float]:
+        """Each part per unit ligament area over G_F: they add up to ``released``'s."""
+        s = 1.0 / (G_F * self.ligament)
+        return {
+            "released": self.released * s,
+            "on_path": self.on_path * s,
+            "off_path": self.off_path * s,
+            "redistribution": self.redistribution * s,
+            "tortuosity": self.tortuosity,
+        }
+
+
+def tooth_energy(eng: Engine) -> np.ndarray:
+    """(m,) lbf in: the energy each interface's own springs released (brittle: R_v^2 / 2 k_n)."""
+    if eng.law is None:
+        return np.where(eng.cracked, eng.crack_energy, 0.0)
+    return eng.law.released_by
+
+
+def crack_path(spec: Specimen, energy: np.ndarray, broken: np.ndarray) -> np.ndarray:
+    """(m,) bool: the cheapest set of ``broken`` interfaces (failed or gone; capacity ``energy``)
+    that splits the top from the bottom, with the fewest intact ones (a separated specimen can
+    still hang on a chain of hinges, intact interfaces that carry nothing). All False if more than
+    MAX_INTACT intact interfaces would have to be cut."""
+    N = spec.packing.n
+    total = float(energy[broken].sum())
+    if total <= 0 or cracks_to_separate(spec, broken, np.zeros(spec.m, bool)) > MAX_INTACT:
+        return np.zeros(spec.m, bool)
+    cap_e = np.where(broken, np.ceil(energy / total * SCALE), 64 * SCALE).astype(np.int32)
+    big = np.int32(1024 * SCALE)
+    src, snk = N, N + 1
+    i, j = spec.i, spec.j
+    rows = np.concatenate([i, j, np.full(len(spec.bottom), src), spec.top])
+    cols = np.concatenate([j, i, spec.bottom, np.full(len(spec.top), snk)])
+    cap = np.concatenate(
+        [cap_e, cap_e, np.full(len(spec.bottom), big), np.full(len(spec.top), big)]
+    )
+    g = csr_matrix((cap, (rows, cols)), shape=(N + 2, N + 2))
+    g.sum_duplicates()
+    flow = maximum_flow(g, src, snk)
+    # the source side of the minimum cut: nodes reachable in the residual graph
+    res = (g - flow.flow).tocsr()
+    res.data[res.data < 0] = 0
+    res.eliminate_zeros()
+    seen = np.zeros(N + 2, bool)
+    seen[src] = True
+    stack = [src]
+    while stack:
+        a = stack.pop()
+        nb = res.indices[res.indptr[a] : res.indptr[a + 1]]
+        nb = nb[~seen[nb]]
+        seen[nb] = True
+        stack.extend(nb.tolist())
+    return seen[i] != seen[j]
+
+
+def budget(eng: Engine) -> EnergyBudget:
+    """The energy budget of a finished run (tension, a left-edge notch)."""
+    spec = eng.spec
+    e = tooth_energy(eng)
+    damaged = e > 0
+    on = crack_path(spec, e, eng.cracked | eng.gone)
+    area = spec.network.A[spec.network_id] * spec.thickness
+    lig = (spec.packing.width - spec.notch.depth) * spec.thickness
+    released = eng.history[-1].energy_released if eng.history else 0.0
+    return EnergyBudget(
+        released=float(released),
+        teeth=float(e.sum()),
+        on_path=float(e[on].sum()),
+        path_area=float(area[on].sum()),
+        ligament=float(lig),
+        path_interfaces=int(on.sum()),
+        damaged=int(damaged.sum()),
+    )
