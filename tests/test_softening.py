@@ -1,5 +1,6 @@
-"""Softening interfaces on whole specimens (docs/mechanics.md, 5a-5b): the energy follows G_F and
-not the particles, the band of failed interfaces stays narrow; the brittle model fails both."""
+"""Softening interfaces on whole specimens (docs/mechanics.md, 5a-5c): the energy follows G_F
+and not the particles (the brittle model's does not); the size-effect scene's process zone keeps
+its width in d_max and its nominal strength follows Bažant's law."""
 
 from __future__ import annotations
 
@@ -7,58 +8,79 @@ import numpy as np
 import pytest
 
 import rigidint
-from rigidint.studies import fpz
+from rigidint.studies import fpz, objectivity, size_effect
 
 LIGAMENT = 6.0  # in^2: tension_softening.toml, (8 - 2) in x 1 in
 
 
-def released_per_GF(seed: int, half: bool, G_F: float, softening: str = "linear") -> float:
-    over = {"particles.seed": seed, "interfaces.G_F": G_F, "interfaces.softening": softening}
-    if half:
-        over |= {"particles.d_min": 0.125, "particles.d_max": 0.5}
+def released_per_GF(G_F: float, seed: int = 0) -> float:
+    over = {"particles.seed": seed, "interfaces.G_F": G_F}
     sim = rigidint.Simulation(rigidint.load_scene("tension_softening", over))
     events = sim.run()
     assert sim.stop_reason == "separated"
     return events[-1].energy_released / (G_F * LIGAMENT)
 
 
-def test_released_energy_scales_with_G_F():
-    """Ten times G_F, about ten times the energy to separation (the brittle model has none)."""
-    lo, hi = released_per_GF(0, False, 0.005), released_per_GF(0, False, 0.05)
-    assert 1.0 < lo < 2.5 and 1.0 < hi < 2.5  # measured 1.79 and 1.80 G_F per ligament area
+def test_released_energy_follows_G_F_over_two_decades():
+    """G_F from 0.002 to 0.2 lbf/in (100 x): the energy to separation follows it within a
+    factor 2 (measured 1.13 and 1.15 G_F per ligament area at seed 0)."""
+    lo, hi = released_per_GF(0.002), released_per_GF(0.2)
+    assert 0.8 < lo < 2.0 and 0.8 < hi < 2.0
+    assert 0.5 < hi / lo < 2.0
 
 
 @pytest.mark.slow
 def test_energy_is_objective_on_halving_the_particles_and_the_brittle_one_is_not():
-    seeds = range(3)
-    soft = [np.mean([released_per_GF(s, h, 0.05) for s in seeds]) for h in (False, True)]
-    brittle = [np.mean([released_per_GF(s, h, 0.05, "brittle") for s in seeds]) for h in (0, 1)]
-    assert abs(soft[1] / soft[0] - 1) < 0.15  # measured +2 %
-    assert abs(brittle[1] / brittle[0] - 1) > 0.3  # measured -57 %
+    """tension_softening, seeds 0-9 (docs/mechanics.md 5a): halving the particles changes the
+    released energy by less than 15 % (measured +2 %); the brittle model's falls (-46 %)."""
+    seeds = list(range(10))
+    soft = objectivity.study("tension_softening", seeds, {})
+    a, h = (soft[k]["released"].mean() for k in ("as is", "halved"))
+    assert abs(h / a - 1) < 0.15
+    assert 0.8 < a < 1.6 and 0.8 < h < 1.6  # measured 1.28 and 1.30 G_F per ligament area
+    brittle = objectivity.study("tension_softening", seeds, {"interfaces.softening": "brittle"})
+    a, h = (brittle[k]["released"].mean() for k in ("as is", "halved"))
+    assert h / a - 1 < -0.3
 
 
-def bands(D: float, seed: int, softening: str) -> tuple[float, float]:
-    """(failed, energy): widths in d_max of the band holding 90 % of the failed interfaces
-    (fpz.count_band) and of the post-peak released energy (fpz.process_zone), at the end."""
-    over = {
-        "specimen.width": D,
-        "specimen.height": D,
-        "notch.depth": D / 4,
-        "particles.seed": seed,
-        "interfaces.softening": softening,
-        "run.stop_load_ratio": 0.0 if softening == "brittle" else 0.2,
-        "run.w_max_over_peak": 6.0 if softening == "brittle" else 0.0,
-    }
-    sim = rigidint.Simulation(rigidint.load_scene("size_effect", over))
-    sim.run()
-    spec = sim.specimen
-    failed = fpz.count_band(fpz.cracked_centers(spec, sim.engine.cracked), 1.6).width_dmax
-    return failed, fpz.process_zone(spec, sim.events, 1.6).width_dmax
+def _series(seeds) -> dict[float, list[tuple[float, float]]]:
+    """{D: [(sigma_N psi, 90 % energy band in d_max)]} of size_effect.toml's similar series."""
+    out: dict[float, list[tuple[float, float]]] = {}
+    for D in (8.0, 16.0, 32.0, 64.0):
+        for s in seeds:
+            over = {"specimen.width": D, "specimen.height": D, "notch.depth": D / 4}
+            sim = rigidint.Simulation(
+                rigidint.load_scene("size_effect", over | {"particles.seed": s})
+            )
+            ev = sim.run()
+            band = fpz.process_zone(sim.specimen, sim.events, 1.6).width_dmax
+            out.setdefault(D, []).append((max(e.P_peak for e in ev) / D, band))
+    return out
+
+
+def test_size_effect_scene_is_weaker_when_larger():
+    """CI scale: seeds 0-3, D = 8 and 32 in: the mean sigma_N falls (measured by 28 %)."""
+    sim = {}
+    for D in (8.0, 32.0):
+        vals = []
+        for s in range(4):
+            over = {"specimen.width": D, "specimen.height": D, "notch.depth": D / 4}
+            over |= {"particles.seed": s, "run.stop_load_ratio": 0.5}
+            ev = rigidint.Simulation(rigidint.load_scene("size_effect", over)).run()
+            vals.append(max(e.P_peak for e in ev) / D)
+        sim[D] = np.mean(vals)
+    assert sim[32.0] < 0.9 * sim[8.0]
 
 
 @pytest.mark.slow
-def test_band_of_failed_interfaces_stays_narrow_with_softening():
-    soft = np.mean([bands(32.0, s, "linear")[0] for s in (0, 1)])
-    brittle = np.mean([bands(32.0, s, "brittle")[0] for s in (0, 1)])
-    assert soft < 3.0  # measured 0.88 and 1.36 (1.3-2.1 over D = 8-64 in, docs/mechanics.md)
-    assert brittle > 2 * soft  # measured 7.8 and 6.4
+def test_size_effect_follows_bazants_law_and_the_band_keeps_its_width():
+    """size_effect.toml, D = 8-64 in, seeds 0-9 (docs/mechanics.md 5b, 5c): Bažant's law fits
+    with R2 >= 0.95 (measured 0.970, B = 0.273, D0 = 30 in), and the mean 90 % energy band of each
+    size is within 25 % of their average (measured 0.73, 0.66, 0.76, 0.60 d_max)."""
+    ser = _series(range(10))
+    D = np.concatenate([[d] * len(v) for d, v in ser.items()])
+    sigma = np.concatenate([[x[0] for x in v] for v in ser.values()])
+    f = size_effect.fit(D, sigma, 1300.0)
+    assert f.R2 >= 0.95 and 10 < f.D0 < 60
+    bands = np.array([np.nanmean([x[1] for x in v]) for v in ser.values()])
+    assert np.all(np.abs(bands / bands.mean() - 1) <= 0.25)

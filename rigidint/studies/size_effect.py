@@ -1,0 +1,183 @@
+"""Bažant's size-effect law fitted to a series of similar specimens (docs/mechanics.md, 5c).
+
+``sigma_N = B f_t / sqrt(1 + D / D0)``, with ``sigma_N = P_peak / (W t)`` and D the specimen's
+size. The fit is over the mean ``sigma_N`` of each size: Bažant's own linear regression,
+``(f_t / sigma_N)^2 = 1 / B^2 + D / (B^2 D0)`` (a straight line in D), gives the start, and least
+squares on ``sigma_N`` itself gives (B, D0); R2 is measured on ``sigma_N``,
+``1 - SS_res / SS_tot`` over the means. A series whose strength does not fall has no fit.
+
+From a sweep's table (``rigidint sweep ... --out DIR``; docs/mechanics.md gives the recipe):
+
+    python -m rigidint.studies.size_effect DIR [--ft 355] [--constants SCENE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from ..errors import RigidintError
+
+
+@dataclass(frozen=True)
+class SizeEffectFit:
+    """Bažant's law over the mean nominal strength per size."""
+
+    D: np.ndarray  # (k,) in: the sizes
+    sigma: np.ndarray  # (k,) psi: mean sigma_N per size
+    sem: np.ndarray  # (k,) psi: its standard error (NaN for one realization)
+    n: np.ndarray  # (k,) realizations per size
+    ft: float  # psi: the f_t that B is relative to
+    B: float
+    D0: float  # in
+    R2: float
+
+    def law(self, D: np.ndarray) -> np.ndarray:
+        """(len(D),) psi: the fitted sigma_N."""
+        return _law(np.asarray(D, float), self.ft, self.B, self.D0)
+
+
+def _law(D: np.ndarray, ft: float, B: float, D0: float) -> np.ndarray:
+    return B * ft / np.sqrt(1 + D / D0)
+
+
+def fit(D: np.ndarray, sigma: np.ndarray, ft: float) -> SizeEffectFit:
+    """Fit Bažant's law to realizations (D (n,) in, sigma_N (n,) psi), through the mean per size."""
+    D = np.asarray(D, float)
+    sigma = np.asarray(sigma, float)
+    sizes = np.unique(D)
+    if len(sizes) < 3:
+        raise RigidintError(f"size effect: need at least 3 sizes, got {len(sizes)}")
+    n = np.array([np.sum(D == d) for d in sizes])
+    mean = np.array([sigma[D == d].mean() for d in sizes])
+    sem = np.array(
+        [
+            sigma[D == d].std(ddof=1) / np.sqrt(k) if k > 1 else np.nan
+            for d, k in zip(sizes, n, strict=True)
+        ]
+    )
+    # Bažant's linear regression: (f_t / sigma_N)^2 = 1 / B^2 + D / (B^2 D0)
+    Y = (ft / mean) ** 2
+    slope, icpt = np.polyfit(sizes, Y, 1)
+    if icpt <= 0 or slope <= 0:
+        raise RigidintError(
+            "size effect: sigma_N does not fall with D (the regression's slope or intercept is "
+            "not positive): no fit"
+        )
+    # then least squares on sigma_N itself, where R2 is measured, from the regression's (B, D0)
+    x0 = np.log([1 / np.sqrt(icpt), icpt / slope])
+    res = least_squares(lambda x: _law(sizes, ft, *np.exp(x)) - mean, x0, xtol=1e-15, ftol=1e-15)
+    B, D0 = (float(v) for v in np.exp(res.x))
+    ss_tot = float(np.sum((mean - mean.mean()) ** 2))
+    R2 = 1 - float(np.sum(res.fun**2)) / ss_tot if ss_tot > 0 else 0.0
+    return SizeEffectFit(sizes, mean, sem, n, float(ft), B, D0, R2)
+
+
+def sweep_rows(out: Path, size: str = "height") -> tuple[np.ndarray, np.ndarray]:
+    """(D, sigma_N) of the ok rows of a sweep's results.csv: D its ``size`` column as built."""
+    path = Path(out) / "results.csv"
+    if not path.is_file():
+        raise RigidintError(f"size effect: no results.csv in {out}")
+    with path.open(encoding="utf-8", newline="") as fh:
+        rows = [r for r in csv.DictReader(fh) if r.get("status") == "ok"]
+    if not rows:
+        raise RigidintError(f"size effect: no ok rows in {path}")
+    D = np.array([float(r[size]) for r in rows])
+    sigma = np.array(
+        [float(r["P_peak"]) / (float(r["width"]) * float(r["thickness"])) for r in rows]
+    )
+    return D, sigma
+
+
+def bands(out: Path, size: str = "height") -> str:
+    """The mean 90 % energy band (fpz_width_dmax) per size of a sweep's ok rows."""
+    with (Path(out) / "results.csv").open(encoding="utf-8", newline="") as fh:
+        rows = [r for r in csv.DictReader(fh) if r.get("status") == "ok"]
+    D = np.array([float(r[size]) for r in rows])
+    w = np.array([float(r["fpz_width_dmax"]) if r["fpz_width_dmax"] else np.nan for r in rows])
+    cells = []
+    for d in np.unique(D):
+        v = w[(D == d) & np.isfinite(w)]
+        m = f"{v.mean():.2f}" if len(v) else "-"
+        cells.append(f"D = {d:g}: {m} ({len(v)} of {int(np.sum(D == d))})")
+    return "90 % energy band (d_max): " + ", ".join(cells)
+
+
+def report(f: SizeEffectFit) -> str:
+    lines = ["D (in) | n | sigma_N mean (psi) | s.e. | law"]
+    for d, k, s, e, m in zip(f.D, f.n, f.sigma, f.sem, f.law(f.D), strict=True):
+        lines.append(f"{d:g} | {k} | {s:.1f} | {e:.1f} | {m:.1f}")
+    lines.append(f"B = {f.B:.4f}, D0 = {f.D0:.2f} in, R2 = {f.R2:.3f} (f_t = {f.ft:g} psi)")
+    return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class LatticeConstants:
+    """The lattice's own material constants, measured on D x D specimens of a scene."""
+
+    E: float  # psi: P0 H / (W t) of the unnotched specimen (P0: initial secant stiffness)
+    ft: float  # psi: peak P / (W t) of the unnotched specimen
+    G_F: float  # lbf/in: energy released to separation per ligament area (notch D / 4)
+
+    @property
+    def l_ch(self) -> float:
+        """in: Hillerborg's characteristic length E G_F / f_t^2."""
+        return self.E * self.G_F / self.ft**2
+
+
+def lattice_constants(scene: str, D: float, seeds: list[int]) -> LatticeConstants:
+    """Mean over ``seeds`` of the lattice's E, f_t (unnotched D x D, run past its peak to a
+    third of it) and G_F (notched D / 4, run to separation)."""
+    from ..api import Simulation, load_scene
+    from .energy import budget
+
+    E, ft, G = [], [], []
+    for s in seeds:
+        base = {"specimen.width": D, "specimen.height": D, "particles.seed": s}
+        sim = Simulation(load_scene(scene, base | {"notch.depth": 0.0, "run.stop_load_ratio": 0.3}))
+        ev = sim.run()
+        t = sim.specimen.thickness
+        E.append(sim.engine.P0 * D / (D * t))
+        ft.append(max(e.P_peak for e in ev) / (D * t))
+        over = {"notch.depth": D / 4, "run.stop_load_ratio": 0.0, "run.max_events": 100000}
+        sim = Simulation(load_scene(scene, base | over))
+        sim.run()
+        if sim.stop_reason != "separated":
+            raise RigidintError(f"seed {s}: the notched run stopped by {sim.stop_reason}")
+        b = budget(sim.engine)
+        G.append(b.released / b.ligament)
+    return LatticeConstants(float(np.mean(E)), float(np.mean(ft)), float(np.mean(G)))
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m rigidint.studies.size_effect")
+    ap.add_argument("out", help="a sweep's output folder (holds results.csv)")
+    ap.add_argument("--ft", type=float, default=355.0, help="f_t of the scene, psi")
+    ap.add_argument("--size", default="height", help="the results column that is D")
+    ap.add_argument(
+        "--constants", metavar="SCENE", help="measure the lattice's E, f_t, G_F, l_ch on SCENE"
+    )
+    a = ap.parse_args(argv)
+    try:
+        if a.constants:
+            c = lattice_constants(a.constants, 16.0, list(range(5)))
+            print(
+                f"lattice (D = 16 in, seeds 0-4): E = {c.E:.4g} psi, f_t = {c.ft:.4g} psi, "
+                f"G_F = {c.G_F:.4g} lbf/in, l_ch = {c.l_ch:.3g} in"
+            )
+        print(report(fit(*sweep_rows(Path(a.out), a.size), a.ft)))
+        print(bands(Path(a.out), a.size))
+    except RigidintError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
