@@ -45,6 +45,7 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], Any]]] = {
         "friction": (_NUM, 0.5),  # tan(phi)
         "cracked_shear": ((str,), "keep"),
         "closure": ((bool,), False),
+        "closure_cycles": ((str,), "error"),  # a contact set that cycles: "error" or "open"
     },
     "notch": {
         "depth": (_NUM, 0.0),
@@ -429,12 +430,13 @@ def _check_ranges(v: dict[str, dict[str, Any]], base: Path) -> None:
 
 
 def _check_law(i: dict[str, Any]) -> None:
-    from .solve.laws import CRACKED_SHEAR, SHEAR, SOFTENING
+    from .solve.laws import CLOSURE_CYCLES, CRACKED_SHEAR, SHEAR, SOFTENING
 
     for key, allowed in (
         ("softening", SOFTENING),
         ("shear", SHEAR),
         ("cracked_shear", CRACKED_SHEAR),
+        ("closure_cycles", CLOSURE_CYCLES),
     ):
         if i[key] not in allowed:
             raise RigidintError(

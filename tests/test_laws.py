@@ -290,3 +290,21 @@ def test_each_interfaces_released_energy_sums_to_W_f():
         by = sim.engine.law.released_by
         assert by.sum() == pytest.approx(ev[-1].W_f, rel=1e-9)
         assert np.all(by >= 0) and np.all(by[sim.engine.law.stage == 0] == 0)
+
+
+def test_a_cycling_contact_set_is_an_error_unless_held_open():
+    """compression_platens' contact set first cycles at event 171: by default
+    (closure_cycles = "error") that is an error naming the event and the interfaces; the scene
+    itself sets "open" and runs on, holding the flipping interfaces open for the event."""
+    err = rigidint.load_scene(
+        "compression_platens", {"interfaces.closure_cycles": "error", "run.max_events": 200}
+    )
+    sim = rigidint.Simulation(err)
+    with pytest.raises(RigidintError, match=r"event 171: the contact set cycles \(1 flipping"):
+        sim.run()
+    assert len(sim.events) == 170
+    assert rigidint.load_scene("compression")["interfaces"]["closure_cycles"] == "error"
+    sim = rigidint.Simulation(rigidint.load_scene("compression_platens", {"run.max_events": 200}))
+    assert len(sim.run()) == 200 and sim.engine.law.cycles > 0
+    ok = rigidint.Simulation(rigidint.load_scene("compression", {"run.max_events": 200}))
+    assert len(ok.run()) == 200 and ok.engine.law.cycles == 0  # never cycles: exact

@@ -27,6 +27,7 @@ OTHER = {
     "interfaces.softening": "linear",
     "interfaces.shear": "mohr_coulomb",
     "interfaces.cracked_shear": "drop",
+    "interfaces.closure_cycles": "open",
 }
 KEYS = [f"{t}.{k}" for t, keys in SCHEMA.items() for k in keys]
 

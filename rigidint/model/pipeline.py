@@ -47,6 +47,7 @@ STAGE_OF = {
             "friction",
             "cracked_shear",
             "closure",
+            "closure_cycles",
         )
     },
     "notch": "specimen",
@@ -189,6 +190,7 @@ class RunParams:
             i["friction"],
             i["cracked_shear"],
             i["closure"],
+            i["closure_cycles"],
         )
         return cls(stop, r["engine"], r["batch_tol"], law)
 

@@ -34,7 +34,9 @@ contact iteration lowers until the bound holds; it needs closure).
 
 **Closure** (``closure = true``): a damaged or failed interface whose normal opening is negative is
 in contact and carries compression with the full k_n. The contact set is iterated each event (a
-solve per change) until it is consistent; the iteration is capped and a cycling set is an error.
+solve per change) until it is consistent; the iteration is capped (an error). A set that comes
+back within an event (cycles) is an error (``closure_cycles = "error"``, the default), or, with
+``closure_cycles = "open"``, the interfaces that flip are held open for the rest of that event.
 """
 
 from __future__ import annotations
@@ -49,6 +51,9 @@ from ..model.specimen import Specimen
 SOFTENING = ("brittle", "linear", "exponential")
 SHEAR = ("elastic", "mohr_coulomb")
 CRACKED_SHEAR = ("keep", "drop", "friction")
+#: what a contact set that cycles within an event does: an error (exact or nothing), or the
+#: interfaces that flip are held open for the rest of that event (a documented approximation)
+CLOSURE_CYCLES = ("error", "open")
 #: contact iterations per event before giving up
 MAX_CONTACT_ITERATIONS = 100
 #: friction updates of one interface within an event before it slips freely (k_t = 0)
@@ -69,6 +74,7 @@ class LawParams:
     friction: float = 0.5  # tan(phi)
     cracked_shear: str = "keep"
     closure: bool = False
+    closure_cycles: str = "error"
 
     @property
     def paper(self) -> bool:
@@ -286,8 +292,17 @@ class LawState:
                 if len(flip):
                     key = self.contact.tobytes()
                     if key in seen:
-                        # the set came back: the interfaces that flip stay open for the rest of
-                        # this event (no tension on a crack; a slight overlap instead)
+                        if p.closure_cycles == "error":
+                            ids = ", ".join(str(int(e)) for e in flip[:5])
+                            raise RigidintError(
+                                f"interfaces.closure: event {len(engine.history) + 1}: the "
+                                f"contact set cycles ({len(flip)} flipping between open and "
+                                f"closed: interface {ids}{', ...' if len(flip) > 5 else ''}); "
+                                'interfaces.closure_cycles = "open" holds them open for the '
+                                "event (no tension on a crack, a slight overlap instead)"
+                            )
+                        # "open": the interfaces that flip stay open for the rest of this event
+                        # (no tension on a crack; a slight overlap instead)
                         frozen[flip] = True
                         self.cycles += 1
                         want = want & ~frozen[cand]
