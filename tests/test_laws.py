@@ -143,6 +143,8 @@ OPTIONS = {
         "interfaces.cracked_shear": "drop",
     },
     "mohr_coulomb_drop": {**MC, "interfaces.cracked_shear": "drop"},
+    # 354 of 611 interfaces too brittle for G_F: the regularized strength (docs/mechanics.md 1)
+    "regularized": {"interfaces.softening": "linear", "interfaces.G_F": 0.0005},
     "friction_closure": {
         **MC,
         "interfaces.softening": "linear",
