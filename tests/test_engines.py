@@ -119,6 +119,8 @@ def test_particle_that_loses_its_load_path_leaves(engine):
     assert [e.cracked for e in ref] == [e.cracked for e in hist]
     assert [e.left for e in ref] == [e.left for e in hist]
     assert np.allclose([e.P_after for e in ref], [e.P_after for e in hist], rtol=1e-9)
+    if engine == "cholmod":  # the disc's DOFs are held by pins: no fresh factorization
+        assert eng.solver.factorizations == 1 and eng.solver.held == 3
 
 
 def test_fused_forces_equal_the_sparse_products():
@@ -161,10 +163,24 @@ def test_bench_rows_on_a_packing_with_mechanisms():
 
     out = bench_size("tiny-lowcoord", lambda: low_coordination(500, 1), 30, 10, 1)
     modes = {m["mode"]: m for m in out["modes"]}
-    assert out["solve_s"] > 0 and modes["reference"]["events"] == 10
+    assert out["cold_solve_s"] > 0 and out["solve_s"] > 0 and modes["reference"]["events"] == 10
     for name in FAST:
         row = modes[f"{name} (exact)"]
         assert row["events"] == 30 and row["first_differing_event"] is None
+        assert row["per_event_over_solve"] > 0 and row["per_event_over_cold_solve"] > 0
         # this packing softens 1e4-fold within 30 events: per event, the conditioning's limit
         # (P/w agrees to 1e-9 of P0: tests/test_validity.py)
         assert row["max_rel_err_P_peak"] < 1e-5
+
+
+@pytest.mark.skipif("cholmod" not in FAST, reason="the breakdown times the cholmod engine")
+def test_event_breakdown_accounts_for_the_event():
+    """docs/bench.md's breakdown: the timed parts and the rest add up to the event."""
+    from rigidint.studies.bench import event_breakdown
+
+    table = event_breakdown(n=800, events=30, repeat=1)
+    rows = [r.split("|")[1:-1] for r in table.splitlines()[2:]]
+    ms = {name.strip(" *"): float(v.strip(" *")) for name, v, _ in rows}
+    parts = [v for k, v in ms.items() if k not in ("one event", "one warm solve")]
+    assert all(v >= 0 for v in parts[:-1]) and ms["one warm solve"] > 0
+    assert sum(parts) == pytest.approx(ms["one event"], abs=2e-3)

@@ -4,7 +4,8 @@ For the paper scene and generated Fuller-graded specimens of about 3k, 10k and 3
 (100k with --big): events per second, total time, per-event time over the time of one solve with
 the current factor (the distance to the floor), and the error against the exact reference over
 the same events. The reference runs in the same process on the same specimen (fewer events for
-the big sizes), so the ratios hold on a noisy machine.
+the big sizes), so the ratios hold on a noisy machine; runs and solves are timed in CPU time
+(``clock``).
 """
 
 from __future__ import annotations
@@ -23,6 +24,11 @@ from ..solve.engine import Engine
 from ..solve.events import StopRules
 from ..solve.linalg import fast_factorize
 from ..solve.solvers import available_engines
+
+#: the clock of every run and solve timed here: this process's CPU time, so that other work on a
+#: shared machine does not count (the code timed is single-threaded; the load still shows in the
+#: caches it evicts)
+clock = time.process_time
 
 #: particles per in^2 of the generated specimens (Fuller d 0.25-1 in, q 0.5, filled: ~0.81)
 DENSITY = 4.88
@@ -47,39 +53,77 @@ def generated_scene(n: int):
     )
 
 
-def solve_time(eng: Engine, repeat: int = 5) -> float:
-    """Seconds for one solve with the factor of the current state (median), with the fastest
-    factorization the engine uses (CHOLMOD simplicial where present, else cholespy), its
-    mechanisms pinned as the engine pins them."""
+#: bytes of other memory read before each "cold" solve (more than any factor here: the factor
+#: is then read from memory, as in a run, where the rest of each event's work comes between)
+COLD_BYTES = 64 << 20
+
+
+def solve_time(eng: Engine, repeat: int = 9, cold: bool = False) -> float:
+    """Seconds for one solve with a factor of the current state (median), the fastest of the
+    factorizations at hand: the engine's compiled LDL^T (cholmod engine), CHOLMOD's own simplicial
+    solve, and cholespy's supernodal one (lowrank engine), mechanisms pinned as the engine pins
+    them. Warm: back to back (the factor stays in the caches); ``cold``: each after reading
+    COLD_BYTES of other memory."""
+    from ..solve import cholmod
     from ..solve.assembly import row_stiffness
     from ..solve.linalg import pinned_solve
 
     k = row_stiffness(eng.spec, eng.cracked, eng.gone)
     free = eng._free()
-    if eng.solver.name == "cholmod":
-        from ..solve.cholmod import _cholmod_factor as factor
-    else:
-        factor = fast_factorize
-    _, _, lu = pinned_solve(eng.B, eng.Bt, eng.u0, k, free, factor=factor)
+    factors = [fast_factorize]
+    if cholmod.AVAILABLE:
+        from sksparse.cholmod import cholesky
+
+        from ..solve.ldlt import LDLFactor
+
+        def simplicial(A):
+            try:
+                return _Solve(cholesky(A.tocsc(), mode="simplicial"))
+            except cholmod.CholmodError as e:
+                raise RuntimeError(str(e)) from None
+
+        factors += [LDLFactor, simplicial]
     b = np.random.default_rng(0).normal(size=int(free.sum()))
-    ts = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        lu.solve(b)
-        ts.append(time.perf_counter() - t)
-    return statistics.median(ts)
+    other = np.ones(COLD_BYTES // 8) if cold else None
+    best = np.inf
+    for factor in factors:
+        _, _, lu = pinned_solve(eng.B, eng.Bt, eng.u0, k, free, factor=factor)
+        ts = []
+        for _ in range(repeat):
+            if other is not None:
+                other.sum()
+            t = clock()
+            lu.solve(b)
+            ts.append(clock() - t)
+        best = min(best, statistics.median(ts))
+    return float(best)
 
 
-def timed_run(spec, stop, engine="auto", batch_tol=0.0, repeat=1):
+class _Solve:
+    """A CHOLMOD factor with the ``solve`` method that pinned_solve's callers use."""
+
+    def __init__(self, F):
+        self.solve = F
+
+
+def timed_run(spec, stop, engine="auto", batch_tol=0.0, repeat=1, solves=False):
+    """(engine, events, median seconds of the run[, ratios]): with ``solves``, after each repeat
+    one solve of its final state is timed too (``solve_time``) and the per-event time over it
+    is kept per repeat, so that each ratio pairs a run with a solve at the same machine load."""
     best = None
-    times = []
+    times, ratios = [], []
     for _ in range(repeat):
         eng = Engine(spec, stop, engine, batch_tol=batch_tol)
-        t = time.perf_counter()
+        t = clock()
         hist = list(eng.run())
-        times.append(time.perf_counter() - t)
+        times.append(clock() - t)
+        if solves and hist:
+            per = times[-1] / len(hist)
+            ratios.append((per / solve_time(eng), per / solve_time(eng, cold=True)))
         best = (eng, hist)
     assert best is not None
+    if solves:
+        return best[0], best[1], statistics.median(times), ratios
     return best[0], best[1], statistics.median(times)
 
 
@@ -118,13 +162,14 @@ def bench_size(label, scene, n_exact, n_ref, repeat) -> dict[str, Any]:
         "modes": [],
     }
     stop = StopRules(max_events=n_exact, w_max_over_peak=6.0 if label == "paper" else None)
-    exact = {}
+    exact, paired = {}, {}
     for name in available_engines()[1:]:
-        exact[name] = timed_run(spec, stop, name, repeat=repeat)
+        *exact[name], paired[name] = timed_run(spec, stop, name, repeat=repeat, solves=True)
     best = min(exact, key=lambda nm: exact[nm][2])
     eng_fast, fast, t_fast = exact[best]
     t_solve = solve_time(eng_fast)
-    out["solve_s"] = t_solve
+    t_cold = solve_time(eng_fast, cold=True)
+    out["solve_s"], out["cold_solve_s"] = t_solve, t_cold
     n_ref = min(n_ref, len(fast))
     eng_ref, ref, t_ref = timed_run(spec, StopRules(max_events=n_ref), "reference")
     ref_rate = len(ref) / t_ref
@@ -161,6 +206,13 @@ def bench_size(label, scene, n_exact, n_ref, repeat) -> dict[str, Any]:
         k = len(hist)
         rate = k / tt if tt > 0 else float("inf")
         cracks = sum(len(e.cracked) for e in hist)
+        engine_name = name.split(" ")[0]
+        ratio = (tt / k) / t_solve if k else None
+        ratio_cold = (tt / k) / t_cold if k else None
+        if name.endswith("(exact)") and paired.get(engine_name):
+            # each repeat over a solve timed right after it (the same machine load)
+            ratio = statistics.median(r[0] for r in paired[engine_name])
+            ratio_cold = statistics.median(r[1] for r in paired[engine_name])
         out["modes"].append(
             {
                 "mode": name,
@@ -168,7 +220,8 @@ def bench_size(label, scene, n_exact, n_ref, repeat) -> dict[str, Any]:
                 "cracked": cracks,
                 "time_s": tt,
                 "events_per_s": rate,
-                "per_event_over_solve": (tt / k) / t_solve if k else None,
+                "per_event_over_solve": ratio,
+                "per_event_over_cold_solve": ratio_cold,
                 "speedup_vs_reference": rate / ref_rate,
                 **err,
             }
@@ -180,9 +233,9 @@ def bench_size(label, scene, n_exact, n_ref, repeat) -> dict[str, Any]:
 
 def table(results) -> str:
     lines = [
-        "| size | DOF | mode | events | events/s | per event / one solve | x reference | "
-        "max rel err P_peak | first differing event |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| size | DOF | mode | events | events/s | per event / one solve | "
+        "per event / one cold solve | x reference | max rel err P_peak | first differing event |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in results:
         for m in r["modes"]:
@@ -191,6 +244,7 @@ def table(results) -> str:
             lines.append(
                 f"| {r['size']} | {r['dof']} | {m['mode']} | {m['events']} | "
                 f"{m['events_per_s']:.0f} | {m['per_event_over_solve']:.2f} | "
+                f"{m['per_event_over_cold_solve']:.2f} | "
                 f"{m['speedup_vs_reference']:.1f} | {err:.1e}{extra} | "
                 f"{m['first_differing_event'] or '-'} |"
             )
@@ -263,3 +317,160 @@ def run_benchmark(wanted: list[str], out: Path, repeat: int = 3, big: bool = Fal
     print(table(results))
     print(f"-> {out}/bench.json, bench.md, bench.png")
     return results
+
+
+# -- the resource guard's calibration (docs/bench.md, "Resource guard") -------------------------
+
+#: (kind, particles): Fuller specimens as in the bench, and square lattices of equal discs
+GUARD_SIZES = [
+    ("fuller", 3000),
+    ("fuller", 10000),
+    ("lattice", 10000),
+    ("fuller", 30000),
+    ("fuller", 100000),
+    ("lattice", 100000),
+]
+
+
+def lattice_specimen(n: int):
+    """About n equal discs (r 0.45 in) on a square lattice of 1 in, beta 1.2, a notch a quarter
+    deep: four hinges per disc, a rotation mechanism of the whole lattice (issue 10's 1e5 case)."""
+    from ..model.network import build_network
+    from ..model.packing import Packing
+    from ..model.specimen import Material, Notch, build_specimen
+
+    s = int(round(np.sqrt(n)))
+    g = np.arange(s) + 0.5
+    X, Y = np.meshgrid(g, g)
+    x = np.column_stack([X.ravel(), Y.ravel()])
+    p = Packing(x=x, r=np.full(s * s, 0.45), width=float(s), height=float(s))
+    return build_specimen(p, build_network(p, 1.2), Material(), Notch(s / 4))
+
+
+def guard_probe(kind: str, n: int, events: int = 5) -> dict[str, Any]:
+    """One size in this process: the guard's estimate against the default engine's setup (peak
+    resident memory, seconds, the factor's entries) and a few events."""
+    import resource
+
+    from ..solve import guard
+
+    t = time.perf_counter()
+    spec = lattice_specimen(n) if kind == "lattice" else build(generated_scene(n))
+    build_s = time.perf_counter() - t
+    t = time.perf_counter()
+    est = guard.factor_estimate(spec)
+    estimate_s = time.perf_counter() - t
+    t = time.perf_counter()
+    with guard.forced():
+        eng = Engine(spec, StopRules(max_events=events))
+    setup_s = time.perf_counter() - t
+    t = time.perf_counter()
+    hist = list(eng.run())
+    run_s = time.perf_counter() - t
+    num = eng.numerics()
+    return {
+        "kind": kind,
+        "particles": spec.n_kept,
+        "engine": eng.solver.name,
+        "entries": num["factor_entries"],
+        "entries_estimated": est.entries,
+        "peak_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
+        "memory_estimated": est.memory_bytes,
+        "setup_s": setup_s,
+        "setup_estimated_s": est.factor_s,
+        "estimate_s": estimate_s,
+        "build_s": build_s,
+        "events": len(hist),
+        "events_s": run_s,
+        "mechanisms_pinned": num["mechanisms_pinned"],
+    }
+
+
+def guard_table(sizes=None) -> str:
+    """Each size in a fresh process (its own peak memory):
+
+    python -c "from rigidint.studies.bench import guard_table; print(guard_table())"
+    """
+    import subprocess
+    import sys
+
+    rows = []
+    for kind, n in sizes or GUARD_SIZES:
+        code = (
+            "import json; from rigidint.studies.bench import guard_probe; "
+            f"print(json.dumps(guard_probe({kind!r}, {n})))"
+        )
+        out = subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, check=True
+        ).stdout
+        rows.append(json.loads(out.strip().splitlines()[-1]))
+    lines = [
+        "| packing | particles | factor entries (M): estimated / actual | peak memory (GB): "
+        "estimated / measured | setup (s): estimated / measured | estimate took (s) | "
+        "5 events (s) | mechanisms pinned |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['kind']} | {r['particles']:,} | {r['entries_estimated'] / 1e6:.3g} / "
+            f"{r['entries'] / 1e6:.3g} | {r['memory_estimated'] / 1e9:.2f} / "
+            f"{r['peak_bytes'] / 1e9:.2f} | {r['setup_estimated_s']:.2g} / {r['setup_s']:.2g} | "
+            f"{r['estimate_s']:.2g} | {r['events_s']:.2g} | {r['mechanisms_pinned']} |"
+        )
+    return "\n".join(lines)
+
+
+def _timed(fn, key: str, acc: dict[str, float]):
+    """``fn``, its CPU time added to acc[key] at each call."""
+
+    def call(*a, **kw):
+        t = clock()
+        out = fn(*a, **kw)
+        acc[key] = acc.get(key, 0.0) + clock() - t
+        return out
+
+    return call
+
+
+def event_breakdown(n: int = 10000, events: int = 400, repeat: int = 3) -> str:
+    """Where one event's CPU time goes with the cholmod engine on the bench's ``n`` packing
+    (docs/bench.md): median of ``repeat`` runs, over one warm solve of the final state.
+
+    python -c "from rigidint.studies.bench import event_breakdown; print(event_breakdown())"
+    """
+    spec = build(generated_scene(n))
+    parts = {
+        "quad": "denominator: forward solve on the row's path",
+        "update": "rank-one update of the factor on the path",
+        "sparse_solve": "new solution: forward on the paths, full backward solve",
+    }
+    runs = []
+    for _ in range(repeat):
+        acc: dict[str, float] = {}
+        eng = Engine(spec, StopRules(max_events=events), "cholmod")
+
+        F = eng.solver._factor  # type: ignore[attr-defined]
+        for name, key in parts.items():
+            setattr(F, name, _timed(getattr(F, name), key, acc))
+        forces = "force pass and equilibrium residual"
+        eng._forces = _timed(eng._forces, forces, acc)  # type: ignore[method-assign]
+        t = clock()
+        hist = list(eng.run())
+        total = (clock() - t) / len(hist)
+        runs.append((total, {k: v / len(hist) for k, v in acc.items()}))
+    one = solve_time(eng)
+    total = statistics.median(r[0] for r in runs)
+    lines = ["| part of one event | ms | solves |", "|---|---|---|"]
+    named = 0.0
+    for key in [*parts.values(), "force pass and equilibrium residual"]:
+        v = statistics.median(r[1].get(key, 0.0) for r in runs)
+        named += v
+        lines.append(f"| {key} | {1e3 * v:.3f} | {v / one:.2f} |")
+    rest = total - named
+    lines.append(
+        f"| the rest (ratios, argmax, rigidity, checks, Python) | {1e3 * rest:.3f} | "
+        f"{rest / one:.2f} |"
+    )
+    lines.append(f"| **one event** | **{1e3 * total:.3f}** | **{total / one:.2f}** |")
+    lines.append(f"| one warm solve | {1e3 * one:.3f} | 1 |")
+    return "\n".join(lines)
