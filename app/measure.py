@@ -9,6 +9,8 @@
   (median over ``--changes`` changes per control).
 - ``large [SCENE]``: a large scene (default fuller_large) in the browser: time to the first
   picture, updates per second while running, and the time from Pause to the status on screen.
+- ``render [SCENE]``: where the browser's time goes: canvas frames per second with the
+  explorer's layers shown or hidden (the page shows at most this many updates per second).
 
 Machine, load and commands go with the numbers into docs/explorer.md.
 """
@@ -26,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 import msgspec
+import numpy as np
 import viser
 
 from .browser import launch
@@ -293,11 +296,76 @@ def measure_large(scene: str) -> None:
         server.stop()
 
 
+def measure_render(scene: str | None) -> None:
+    """Where the browser's time goes: canvas frames per second while a tiny node toggles 20
+    times a second (each toggle asks viser for a frame), with the explorer's layers shown or
+    hidden. The page shows at most this many updates per second."""
+    from playwright.sync_api import sync_playwright
+
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    app = build_app(server, scene) if scene else build_app(server)
+    tick = server.scene.add_line_segments(
+        "/measure/tick", np.zeros((1, 2, 3), np.float32), (255, 255, 255), thickness=1.0
+    )
+    try:
+        with sync_playwright() as pw, tempfile.TemporaryDirectory() as tmp:
+            ctx, page, _ = _page(pw, tmp, f"http://127.0.0.1:{server.get_port()}", 120000)
+            v = next(iter(app.viewers.values()))
+            v.session.step(20)
+            v.session.wait_idle(60)
+            page.wait_for_timeout(2000)
+            view = v.view
+            layers = {
+                "cells": [view.cells],
+                "bands": list(view.bands),
+                "cracks": [view.cracks, *view._chunks],
+                "frame": list(view.frame_nodes),
+            }
+            shown = {h: h.visible for hs in layers.values() for h in hs}
+            frame = v.session.last_frame
+            cells = len(frame.cells.faces) if frame is not None else 0
+            print(f"{scene or 'default scene'} at event 20 ({cells} cell mesh triangles)")
+            for config in ("all", "no cells", "no bands", "only cells", "nothing"):
+                for name, hs in layers.items():
+                    on = (
+                        config == "all"
+                        or (config.startswith("no ") and name != config[3:])
+                        or config == "only " + name
+                    )
+                    for h in hs:
+                        h.visible = on and shown[h]
+                page.wait_for_timeout(1000)
+                stop = threading.Event()
+
+                def pump(stop=stop) -> None:
+                    k = 0
+                    while not stop.is_set():
+                        tick.visible = bool(k % 2)
+                        k += 1
+                        time.sleep(0.05)
+
+                th = threading.Thread(target=pump, daemon=True)
+                th.start()
+                rates = [page.evaluate(RAF_RATE) for _ in range(3)]
+                stop.set()
+                th.join()
+                print(f"  {config:10s}: {statistics.median(rates):5.1f} canvas frames/s")
+            ctx.close()
+    finally:
+        app.close()
+        server.stop()
+
+
+RAF_RATE = """() => new Promise(done => { let n = 0; const t0 = performance.now();
+  const f = () => { n++; if (performance.now() - t0 < 2000) requestAnimationFrame(f);
+                    else done(n / ((performance.now() - t0) / 1000)); };
+  requestAnimationFrame(f); })"""
+
+
 def _canvas(page):
     import io
 
     import imageio.v3 as iio
-    import numpy as np
 
     c = page.locator("canvas")
     sizes = [c.nth(k).evaluate("e => e.width * e.height") for k in range(c.count())]
@@ -314,11 +382,15 @@ def main(argv: list[str] | None = None) -> int:
     b.add_argument("--changes", type=int, default=20)
     lg = sub.add_parser("large", help="a large scene in the browser")
     lg.add_argument("scene", nargs="?", default="fuller_large")
+    r = sub.add_parser("render", help="canvas frames per second, layers shown or hidden")
+    r.add_argument("scene", nargs="?", default=None)
     args = ap.parse_args(argv)
     if args.what == "sessions":
         measure_sessions(args.n)
     elif args.what == "browser":
         measure_browser(args.changes)
+    elif args.what == "render":
+        measure_render(args.scene)
     else:
         measure_large(args.scene)
     return 0
