@@ -321,7 +321,7 @@ def measure_render(scene: str | None) -> None:
                 "cracks": [view.cracks, *view._chunks],
                 "frame": list(view.frame_nodes),
             }
-            shown = {h: h.visible for hs in layers.values() for h in hs}
+            shown = {id(h): h.visible for hs in layers.values() for h in hs}
             frame = v.session.last_frame
             cells = len(frame.cells.faces) if frame is not None else 0
             print(f"{scene or 'default scene'} at event 20 ({cells} cell mesh triangles)")
@@ -333,7 +333,7 @@ def measure_render(scene: str | None) -> None:
                         or config == "only " + name
                     )
                     for h in hs:
-                        h.visible = on and shown[h]
+                        h.visible = on and shown[id(h)]
                 page.wait_for_timeout(1000)
                 stop = threading.Event()
 

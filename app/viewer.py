@@ -44,6 +44,7 @@ class Viewer:
         self.acked = -1  # -1: this page never acknowledged (no script): every frame is sent
         self._sent_t = 0.0
         self._waiting: Frame | None = None
+        self._asked: tuple[int, bool] | None = None  # (generation, running) of the last sent
         self._timer: threading.Timer | None = None
         self.skipped = 0  # frames replaced by a newer one while waiting (tests, measurements)
         self.view = View(target, on_click=self.click)
@@ -60,7 +61,10 @@ class Viewer:
         """Send ``frame`` to the browser, or keep it (the newest only) until the page shows the
         one in flight (see rigidint_app.ack)."""
         with self._lock:
-            if self._in_flight():
+            # a frame that shows what the user asked for (Pause, Run, Reset, a new specimen) goes
+            # at once: the page draws the newest of the frames it holds, so it costs no backlog
+            asked = (frame.generation, bool(frame.info.get("running")))
+            if self._in_flight() and asked == self._asked:
                 if self._waiting is not None:
                     self.skipped += 1
                 self._waiting = frame
@@ -88,6 +92,7 @@ class Viewer:
 
     def _send(self, frame: Frame) -> None:  # (holding self._lock)
         self._waiting = None
+        self._asked = (frame.generation, bool(frame.info.get("running")))
         if self._selection is not None and frame.spec is not self._sel_spec:
             self._selection = None  # another specimen: its ids mean other things
         sel = self._selection

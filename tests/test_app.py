@@ -569,6 +569,15 @@ def test_a_page_that_acknowledges_gets_no_more_frames_than_it_draws(app):
     while v.view.drawn["event"] != 8 and time.monotonic() < deadline:
         time.sleep(0.05)
     assert_true_picture(app, 8)
+    # what the user asked for goes at once, in flight or not: a Reset (a new run)
+    v.on_ack(v.sent_frames)
+    for _ in range(3):
+        s.step()
+        assert s.wait_idle(20)
+    assert v.view.drawn["event"] == 10 and not v.caught_up  # (event 11 waits)
+    s.reset()
+    assert s.wait_idle(20) and v.view.drawn["event"] == 0
+    assert_true_picture(app, 0)
     assert 'data-rigidint-frame="7"' in with_frame("x", 7)
     assert [parse_ack(x) for x in ("12", "-1", "abc", 3)] == [12, None, None, 3]
 
