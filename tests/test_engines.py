@@ -153,6 +153,9 @@ def test_fused_forces_equal_the_sparse_products():
     assert np.allclose(qn, qn2, rtol=0, atol=1e-12 * np.abs(qn2).max())
     assert np.allclose(qt, qt2, rtol=0, atol=1e-12 * np.abs(qt2).max())
     assert res < 1e-10 and res2 < 1e-10
+    es = np.arange(0, spec.m, 7)  # the contact test's openings, without all of B
+    vn = (eng.B @ u)[2 * es]
+    assert np.allclose(eng.openings(u, es), vn, rtol=0, atol=1e-12 * np.abs(vn).max())
 
 
 def test_bench_rows_on_a_packing_with_mechanisms():

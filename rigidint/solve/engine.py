@@ -212,6 +212,15 @@ class Engine:
         P0 = getattr(self, "_P0", None) or checks.plate_stiffness(self.spec)
         return abs(P - energy) / max(energy, abs(P0))
 
+    def openings(self, u: np.ndarray, es: np.ndarray) -> np.ndarray:
+        """(len(es),) in: normal openings v_n = n . (u_j - u_i) of the interfaces ``es`` for the
+        field u (rows 2e of B), without a product over all of B (laws.py's contact test)."""
+        g = self.forces.geometry
+        if g is None:
+            return (self.B @ u)[2 * es]
+        i3, j3 = 3 * g.i[es], 3 * g.j[es]
+        return g.nx[es] * (u[j3] - u[i3]) + g.ny[es] * (u[j3 + 1] - u[i3 + 1])
+
     def _forces(self, u: np.ndarray, k: np.ndarray, free: np.ndarray):
         return self.forces(u, k, free)
 

@@ -257,7 +257,7 @@ class LawState:
         unit = engine._unit
         if not (p.closure or p.cracked_shear == "friction"):
             return unit
-        B, k = engine.B, engine._krows
+        k = engine._krows
         seen: set[bytes] = set()
         cand = np.flatnonzero((self.stage > 0) & ~engine.gone)
         rounds = np.zeros(len(self.stage), np.int64)
@@ -266,7 +266,7 @@ class LawState:
             u, Qn, Qt, _ = unit
             changed: list[np.ndarray] = []
             if p.closure and len(cand):
-                vn = (B @ u)[2 * cand]
+                vn = engine.openings(u, cand)
                 want = (vn < 0) & ~frozen[cand]
                 flip = cand[want != self.contact[cand]]
                 if len(flip):
