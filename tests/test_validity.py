@@ -177,8 +177,14 @@ def test_resource_guard_estimates_the_count_and_refuses_what_does_not_fit(tmp_pa
 
     scene = generated_scene(3000)
     n = guard.particle_count(scene)
-    actual = build(scene).n_generated
+    spec = build(scene)
+    actual = spec.n_generated
     assert 0.7 < n / actual < 1.3
+    # the fill predicted from the count against the one measured after ordering
+    predicted = guard.FILL_COEF * spec.n_kept**guard.FILL_EXP
+    assert 0.8 < predicted / guard.factor_estimate(spec).entries < 1.25
+    # on a machine with 23 GB available: 1e5 discs fit, 1e6 are refused before anything is built
+    assert guard.count_memory(100_000) < guard.MEMORY_FRACTION * 23e9 < guard.count_memory(10**6)
     assert guard.particle_count(default_scene()) == 264
     huge = default_scene().with_values(
         **{
@@ -242,6 +248,7 @@ def test_a_factor_too_large_is_refused_on_the_command_line(tmp_path, capsys, mon
 
     monkeypatch.setattr(guard, "ANALYZE_ABOVE", 0)
     monkeypatch.setattr(guard, "PER_ENTRY", 1e15)  # any factor is too large now
+    monkeypatch.setattr(guard, "FILL_COEF", 0.0)  # but the count-based check lets it through
     out = tmp_path / "o"
     assert main(["run", "paper1987", "--out", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err

@@ -4,11 +4,12 @@ and from the factor's fill after ordering before the first factorization.
 The particle count comes from the scene before anything is packed: the paper's gradation has 264
 discs; a Fuller gradation fills ``aggregate_fraction`` (about 0.8 when "auto") of the specimen
 with discs whose mean area follows from the grading curve; a particle file has one per row. The
-cost per particle is measured (issue 10's runs and ``rigidint bench``): about 15 kB of memory per
-particle at the peak (the network, B, the factor of K_FF with its fill after ordering, and the
-per-event vectors; 1e6 discs took 12.3 GB) and, per event, about one solve with the factor.
-A run whose estimate exceeds the memory the machine has available is refused before anything is
-built, unless forced.
+memory is the model below (BASE_BYTES + PER_PARTICLE N + PER_ENTRY nnz) with the factor's entries
+predicted from the count, nnz = FILL_COEF N^FILL_EXP, the fit to the measured fill of random
+packings after ordering (``bench.guard_table``: 89, 113, 144 and 179 entries per particle at 3k,
+10k, 30k and 100k discs; the fit gives 89, 113, 141, 180). A square lattice has about 1.5 times
+that; the check after ordering below measures it exactly. A run whose estimate exceeds the
+memory the machine has available is refused before anything is built, unless forced.
 
 Once the specimen is built (before any numeric factorization), ``check_factor`` estimates the
 factor itself: CHOLMOD's fill-reducing ordering of the particle graph (N nodes: nine times
@@ -35,10 +36,15 @@ import numpy as np
 
 from ..errors import RigidintError
 
-#: bytes per particle at the peak of a run (measured: 1e6 discs 12.3 GB; 1e5 Fuller ~1.3 GB)
-BYTES_PER_PARTICLE = 15_000
-#: seconds per particle to build and factorize (packing, network, ordering, factor), measured
-BUILD_S_PER_PARTICLE = 4e-5
+#: entries of L below the diagonal (DOF level) predicted from the particle count N, before
+#: anything is built: FILL_COEF N^FILL_EXP (fitted to random packings, see above)
+FILL_COEF = 18.0
+FILL_EXP = 1.2
+#: seconds to build and set up N particles (packing, network, ordering, factor; measured:
+#: 2.8 s at 24k discs, 9 s at 63k for the packing, 11 s more to set up 1e5):
+#: BUILD_S_1E4 (N / 1e4)^BUILD_EXP
+BUILD_S_1E4 = 1.0
+BUILD_EXP = 1.4
 #: fraction of the available memory a run may plan to use
 MEMORY_FRACTION = 0.8
 #: dense fill of "auto" Fuller packings (measured area fraction of the packed discs)
@@ -102,8 +108,16 @@ def available_memory() -> float:
 
 
 def estimate(scene) -> Estimate:
+    """Memory and build time of the scene's run, from its particle count alone."""
     n = particle_count(scene)
-    return Estimate(n, BYTES_PER_PARTICLE * n, BUILD_S_PER_PARTICLE * n)
+    return Estimate(n, count_memory(n), BUILD_S_1E4 * (n / 1e4) ** BUILD_EXP)
+
+
+def count_memory(n: int) -> float:
+    """Bytes at the peak of a run of n particles, the factor's fill predicted from n."""
+    if n <= 0:
+        return BASE_BYTES
+    return BASE_BYTES + PER_PARTICLE * n + PER_ENTRY * FILL_COEF * float(n) ** FILL_EXP
 
 
 def check_resources(scene, force: bool = False, available: float | None = None) -> Estimate:
