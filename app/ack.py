@@ -25,6 +25,10 @@ ACK_TIMEOUT_S = 1.0  # a frame not acknowledged by then no longer holds the next
 #: frames sent and not yet acknowledged, at most: two, so that the next frame is already in the
 #: page when it finishes drawing one (the page draws only the newest of those it holds)
 IN_FLIGHT = 2
+#: only a specimen with more interfaces than this gets flow control: a small specimen's frames
+#: are small, viser draws only the newest of those a page holds, and the acknowledgement's round
+#: trip cost the paper scene a third of its updates (7.7 -> 5.2 /s at load 2, docs/explorer.md)
+FLOW_INTERFACES = 8000
 FRAME_ATTR = "data-rigidint-frame"
 HOLD_MS = 150  # no acknowledgement this soon after the user touched the page (see _JS)
 

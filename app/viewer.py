@@ -10,6 +10,7 @@ from collections.abc import Callable
 
 import viser
 
+from . import ack
 from .ack import ACK_TIMEOUT_S, IN_FLIGHT
 from .inspect import Pick, describe, pick
 from .panel import Panel
@@ -64,7 +65,8 @@ class Viewer:
             # a frame that shows what the user asked for (Pause, Run, Reset, a new specimen) goes
             # at once: the page draws the newest of the frames it holds, so it costs no backlog
             asked = (frame.generation, bool(frame.info.get("running")))
-            if self._in_flight() and asked == self._asked:
+            small = frame.spec.m <= ack.FLOW_INTERFACES
+            if self._in_flight() and asked == self._asked and not small:
                 if self._waiting is not None:
                     self.skipped += 1
                 self._waiting = frame

@@ -543,13 +543,21 @@ def test_material_model_folder_reruns_only_the_engine(app):
     assert v.panel.choices["interfaces.softening"].value == "linear"
 
 
-def test_a_page_that_acknowledges_gets_no_more_frames_than_it_draws(app):
+def test_a_page_that_acknowledges_gets_no_more_frames_than_it_draws(app, monkeypatch):
     """Flow control (rigidint_app.ack): once the page acknowledges, at most IN_FLIGHT frames are
     unacknowledged; newer frames wait (only the newest), go out on the next acknowledgement or
     after ACK_TIMEOUT_S, and the picture is then the engine's state at the shown event."""
+    import rigidint_app.ack
     from rigidint_app.ack import IN_FLIGHT, parse_ack, with_frame
 
     s, v = app.shared, app.viewer
+    s.step()  # a small specimen gets every frame, acknowledged or not
+    s.step()
+    s.step()
+    assert s.wait_idle(20) and v.view.drawn["event"] == 3 and v.caught_up
+    s.reset()
+    assert s.wait_idle(20) and v.view.drawn["event"] == 0
+    monkeypatch.setattr(rigidint_app.ack, "FLOW_INTERFACES", 0)  # as if it were large
     v.on_ack(v.sent_frames)  # the page has drawn everything so far: flow control is on
     base = v.sent_frames
     for _ in range(6):
