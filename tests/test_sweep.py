@@ -191,6 +191,22 @@ def test_size_effect_plot_and_statistics_per_size(cluster, tmp_path):
     ]
 
 
+def test_size_effect_plot_fits_bazants_law_where_sigma_falls():
+    """The plot's curve: rows on Bažant's law give back its D0 and R2 = 1, a rising series none."""
+    from rigidint.studies.sweep.plots import size_effect_fit
+
+    def rows(sigma_of):
+        return [
+            {"height": str(D), "width": str(D), "thickness": "1", "P_peak": str(sigma_of(D) * D)}
+            for D in (8.0, 16.0, 32.0, 64.0)
+        ]
+
+    f = size_effect_fit(rows(lambda D: 300 / (1 + D / 25) ** 0.5), "specimen.height")
+    assert f is not None and abs(f.D0 / 25 - 1) < 1e-6 and abs(f.B / 300 - 1) < 1e-6
+    assert f.R2 > 1 - 1e-9
+    assert size_effect_fit(rows(lambda D: 100 + D), "specimen.height") is None
+
+
 def test_a_resume_cannot_mix_two_sweeps(cluster, tmp_path):
     _, client = cluster
     out = tmp_path / "sw"

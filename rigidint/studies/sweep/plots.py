@@ -6,6 +6,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+from ...errors import RigidintError
+from ..size_effect import SizeEffectFit, fit
 from .stats import QUANTITIES, column, mean_std, swept
 from .table import MANIFEST, RESULTS, read_results, sort_key
 
@@ -101,15 +103,34 @@ def plot_summary(out: str | Path, rows: list[dict[str, str]] | None = None) -> l
     return files
 
 
-def _plot_size_effect(path: Path, rows: list[dict[str, str]], size: str) -> Path:
-    """sigma_N = P_peak / (width * thickness) against the specimen size D, log-log."""
-    import matplotlib.pyplot as plt
+def _size_sigma(rows: list[dict[str, str]], size: str) -> tuple[Any, Any]:
+    """(D, sigma_N), (len(rows),) each: the actual dimension (in) and P_peak / (width t) (psi)."""
     import numpy as np
 
-    D = np.array([float(r[size.split(".")[1]]) for r in rows])  # the actual dimension
+    D = np.array([float(r[size.split(".")[1]]) for r in rows])
     sigma = np.array(
         [float(r["P_peak"]) / (float(r["width"]) * float(r["thickness"])) for r in rows]
     )
+    return D, sigma
+
+
+def size_effect_fit(rows: list[dict[str, str]], size: str) -> SizeEffectFit | None:
+    """Bažant's law fitted to the rows' sigma_N (``size_effect.fit``), or None where there is no
+    fit (fewer than 3 sizes, or sigma_N does not fall). f_t is 1 psi: the fitted curve, D0 and R2
+    do not depend on it (only B f_t enters the law), so B here is B f_t in psi."""
+    try:
+        return fit(*_size_sigma(rows, size), 1.0)
+    except RigidintError:
+        return None
+
+
+def _plot_size_effect(path: Path, rows: list[dict[str, str]], size: str) -> Path:
+    """sigma_N = P_peak / (width * thickness) against the specimen size D, log-log, with
+    Bažant's law fitted over the points where a fit exists."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    D, sigma = _size_sigma(rows, size)
     key = np.array([float(r[size]) for r in rows])  # the swept (nominal) value
     fig, ax = plt.subplots(figsize=(6, 4.5))
     ax.scatter(D, sigma, s=12, alpha=0.5, label="realizations")
@@ -119,6 +140,16 @@ def _plot_size_effect(path: Path, rows: list[dict[str, str]], size: str) -> Path
     ax.plot(Dm, sm, "o-", color="k", label="mean per size")
     if len(levels) > 1:
         ax.plot(Dm, sm[0] * (Dm / Dm[0]) ** -0.5, "--", color="gray", label="slope -1/2 (LEFM)")
+    f = size_effect_fit(rows, size)
+    if f is not None:
+        Dc = np.geomspace(D.min(), D.max(), 100)
+        ax.plot(
+            Dc,
+            f.law(Dc),
+            "-",
+            color="C3",
+            label=f"Bažant: {f.B:.4g} psi / √(1 + D / {f.D0:.3g} in), R² = {f.R2:.3f}",
+        )
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel(f"specimen size D = {size.split('.')[1]} (in)")
