@@ -156,18 +156,19 @@ PINS = {
         W_f=0.45454665349389145,
         stop="stop_load_ratio",
     ),
-    # re-pinned (issue 14): 40 teeth, narrow gaps, bonded grips, G_F = 0.02 (the energy check)
+    # re-pinned (issue 14): 80 teeth (was 40: the sequentially linear jumps' share halves),
+    # narrow gaps, bonded grips, G_F = 0.02 (the energy check, docs/mechanics.md 5a)
     "tension_softening": dict(
         generated=253,
         kept=252,
         interfaces=602,
         cut_by_notch=5,
-        events=1634,
-        cracked=38,
-        left=3,
-        P_peak=1111.486479567883,
-        w_peak=6.007644471409406e-05,
-        W_f=0.19965904140455412,
+        events=1846,
+        cracked=21,
+        left=1,
+        P_peak=1146.51168829492,
+        w_peak=5.7547851061268235e-05,
+        W_f=0.13415271950157934,
         stop="separated",
     ),
     "three_point_bending": dict(

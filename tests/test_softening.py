@@ -23,7 +23,7 @@ def released_per_GF(G_F: float, seed: int = 0) -> float:
 
 def test_released_energy_follows_G_F_over_two_decades():
     """G_F from 0.002 to 0.2 lbf/in (100 x): the energy to separation follows it within a
-    factor 2 (measured 1.13 and 1.15 G_F per ligament area at seed 0)."""
+    factor 2 (measured 1.11 and 1.07 G_F per ligament area at seed 0, 80 teeth)."""
     lo, hi = released_per_GF(0.002), released_per_GF(0.2)
     assert 0.8 < lo < 2.0 and 0.8 < hi < 2.0
     assert 0.5 < hi / lo < 2.0
@@ -32,12 +32,12 @@ def test_released_energy_follows_G_F_over_two_decades():
 @pytest.mark.slow
 def test_energy_is_objective_on_halving_the_particles_and_the_brittle_one_is_not():
     """tension_softening, seeds 0-9 (docs/mechanics.md 5a): halving the particles changes the
-    released energy by less than 15 % (measured +2 %); the brittle model's falls (-46 %)."""
+    released energy by less than 15 % (measured +2 %, 80 teeth); the brittle model's falls (-46 %)."""
     seeds = list(range(10))
     soft = objectivity.study("tension_softening", seeds, {})
     a, h = (soft[k]["released"].mean() for k in ("as is", "halved"))
     assert abs(h / a - 1) < 0.15
-    assert 0.8 < a < 1.6 and 0.8 < h < 1.6  # measured 1.28 and 1.30 G_F per ligament area
+    assert 0.8 < a < 1.6 and 0.8 < h < 1.6  # measured 1.19 and 1.21 G_F per ligament area
     brittle = objectivity.study("tension_softening", seeds, {"interfaces.softening": "brittle"})
     a, h = (brittle[k]["released"].mean() for k in ("as is", "halved"))
     assert h / a - 1 < -0.3

@@ -54,15 +54,24 @@ def study(name: str, seeds: list[int], over: dict[str, Any]) -> dict[str, dict[s
     return out
 
 
+def sem(v: np.ndarray) -> float:
+    """The standard error of the mean of ``v`` (0 for one value)."""
+    return float(v.std(ddof=1) / np.sqrt(len(v))) if len(v) > 1 else 0.0
+
+
 def table(res: dict[str, dict[str, np.ndarray]]) -> str:
-    lines = ["particles | " + " | ".join(PARTS)]
+    """Each part's mean ± standard error (s.d. in brackets) over the seeds, as is and halved."""
+    lines = ["particles | " + " | ".join(PARTS) + "  (mean ± standard error (s.d.))"]
     for label, parts in res.items():
         cells = [
-            f"{v.mean():.2f} ± {v.std(ddof=1) if len(v) > 1 else 0:.2f}" for v in parts.values()
+            f"{v.mean():.2f} ± {sem(v):.2f} ({v.std(ddof=1) if len(v) > 1 else 0:.2f})"
+            for v in parts.values()
         ]
         lines.append(f"{label} | " + " | ".join(cells))
-    a, h = (res[k]["released"].mean() for k in ("as is", "halved"))
-    lines.append(f"halving changes the released energy by {100 * (h / a - 1):+.0f} %")
+    ra, rh = (res[k]["released"] for k in ("as is", "halved"))
+    a, h = ra.mean(), rh.mean()
+    e = 100 * np.hypot(sem(ra), sem(rh)) / a  # the two sets are independent realizations
+    lines.append(f"halving changes the released energy by {100 * (h / a - 1):+.0f} % (± {e:.0f} %)")
     return "\n".join(lines)
 
 
