@@ -32,7 +32,8 @@ def test_released_energy_follows_G_F_over_two_decades():
 @pytest.mark.slow
 def test_energy_is_objective_on_halving_the_particles_and_the_brittle_one_is_not():
     """tension_softening, seeds 0-9 (docs/mechanics.md 5a): halving the particles changes the
-    released energy by less than 15 % (measured +2 %, 80 teeth); the brittle model's falls (-46 %)."""
+    released energy by less than 15 % (measured +2 %, 80 teeth); the brittle model's falls
+    (-46 %)."""
     seeds = list(range(10))
     soft = objectivity.study("tension_softening", seeds, {})
     a, h = (soft[k]["released"].mean() for k in ("as is", "halved"))
