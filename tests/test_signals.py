@@ -125,3 +125,30 @@ def test_sigterm_stops_a_sweep_and_keeps_what_finished(tmp_path):
     rows = list(csv.DictReader(open(out / "results.csv")))
     assert 2 <= len(rows) < 40 and {r["status"] for r in rows} == {"ok"}
     assert "Traceback" not in err
+
+
+def test_a_signal_inside_compiled_code_is_an_interruption_too():
+    """A signal that arrives inside a numba function surfaces as a SystemError whose cause is
+    the handler's Interrupted: it stops the run like any signal; other errors still raise."""
+    import signal as _signal
+
+    from rigidint.cli import signals
+    from rigidint.cli.run import run_to_end
+
+    def interrupted_in_compiled_code(*a, **k):
+        try:
+            raise signals.Interrupted(_signal.SIGINT)
+        except KeyboardInterrupt as e:
+            raise SystemError("CPUDispatcher returned a result with an exception set") from e
+
+    def broken(*a, **k):
+        raise SystemError("a real error")
+
+    class Sim:
+        run = staticmethod(interrupted_in_compiled_code)
+
+    assert signals.is_interruption(SystemError("x")) is False
+    assert run_to_end(Sim()) is True  # type: ignore[arg-type]
+    Sim.run = staticmethod(broken)
+    with pytest.raises(SystemError, match="a real error"):
+        run_to_end(Sim())  # type: ignore[arg-type]

@@ -69,7 +69,9 @@ def main(argv: list[str] | None = None) -> int:
         except RecursionError:
             print("rigidint: error: input nested too deep", file=sys.stderr)
             return 2
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, SystemError) as e:
+            if not signals.is_interruption(e):
+                raise
             print("rigidint: interrupted", file=sys.stderr)
             return signals.status()
     if caught:  # numerical warnings of a run that succeeded: one line, not Python's two

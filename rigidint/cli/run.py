@@ -39,7 +39,9 @@ def run_to_end(sim: Simulation, progress: bars.EventBar | None = None) -> bool:
     try:
         sim.run(progress.update if progress else None)
         return False
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SystemError) as e:
+        if not signals.is_interruption(e):
+            raise
         return True
     finally:
         if progress:

@@ -40,6 +40,20 @@ def _handler(signum: int, frame: FrameType | None) -> None:
         raise Interrupted(signum)
 
 
+def is_interruption(exc: BaseException) -> bool:
+    """Whether ``exc`` is a handled signal's ``Interrupted``, or an error that carries one: a
+    signal that arrives inside compiled code (numba) surfaces as a SystemError ("returned a
+    result with an exception set") whose cause is the ``Interrupted``."""
+    seen: set[int] = set()
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return True
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return False
+
+
 def status() -> int:
     """The exit status after an interruption: 128 + the first signal received (130: SIGINT)."""
     return 128 + (_State.received[0] if _State.received else signal.SIGINT)
