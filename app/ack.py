@@ -49,7 +49,10 @@ const find = () => {
 };
 // viser sends a panel's messages through one throttle that keeps only the newest message of
 // each 50 ms: an acknowledgement right after a click or a typed value would replace it. So an
-// acknowledgement waits until HOLD_MS have passed since the user last touched the page.
+// acknowledgement waits until HOLD_MS have passed since the user last touched the page, and
+// it is always typed from a timer task, never from the animation-frame callback itself: on a
+// busy page the animation frame can run before the throttle's own overdue timer, which still
+// holds the user's message; timers run in the order they fall due, so the user's goes first.
 let touched = -1e9;
 for (const t of ['pointerdown', 'pointerup', 'click', 'keydown', 'keyup', 'input', 'change'])
   document.addEventListener(t, (e) => { if (e.target !== box) touched = performance.now(); }, true);
@@ -65,7 +68,7 @@ const send = (id) => {
 new MutationObserver(() => {
   const s = document.querySelector('[%(attr)s]'); if (!s) return;
   const id = s.getAttribute('%(attr)s'); if (id === last) return; last = id;
-  requestAnimationFrame(() => send(id));
+  requestAnimationFrame(() => setTimeout(() => { if (id === last) send(id); }, 0));
 }).observe(document.body, {childList: true, subtree: true});
 find();
 })()"""
