@@ -152,3 +152,49 @@ def test_a_signal_inside_compiled_code_is_an_interruption_too():
     Sim.run = staticmethod(broken)
     with pytest.raises(SystemError, match="a real error"):
         run_to_end(Sim())  # type: ignore[arg-type]
+
+
+#: `rigidint run` whose packing announces itself (the compiled placement of a huge specimen runs
+#: for minutes)
+PACK_DRIVER = """
+import sys
+from rigidint.cli.main import main
+from rigidint.model import packing
+
+inner = packing.interruptible
+
+def announced(fn, *args):
+    print("packing", flush=True)
+    return inner(fn, *args)
+
+packing.interruptible = announced
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_a_signal_stops_a_long_compiled_packing_at_once(tmp_path):
+    """SIGTERM in the middle of a packing of about 1.2 million discs (minutes of compiled code):
+    the run stops within seconds with 143 and leaves nothing behind (it used to go on until the
+    packing was done)."""
+    huge = ["--set", "specimen.width=400", "--set", "specimen.height=400", "--force"]
+    proc = subprocess.Popen(
+        [sys.executable, "-c", PACK_DRIVER, "run", "fuller_large", *huge, "--out", "o", "--quiet"],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert proc.stdout is not None and proc.stdout.readline() == "packing\n"
+        time.sleep(1.0)  # inside the compiled placement
+        sent = time.monotonic()
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+        took = time.monotonic() - sent
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 143, err
+    assert "Traceback" not in err
+    assert took < 10, f"{took:.1f} s after the signal"
+    assert list(tmp_path.iterdir()) == []  # no output, no staging folder

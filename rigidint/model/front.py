@@ -137,7 +137,7 @@ def _fits(p, rr, ctx):
     return found, best_x, best_y
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # nogil: the main thread stays free to handle a signal (packing)
 def place(radii, W, H, g_lo, g_hi, seed):
     """Place discs of ``radii`` (in placement order); returns (X, Y, R) of those placed."""
     np.random.seed(seed)

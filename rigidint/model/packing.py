@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import heapq
 import math
+import threading
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -105,7 +106,9 @@ def pack(
         from .front import place
 
         W = width if width is not None else 4 * float(np.sum(radii**2)) / height + 8 * radii.max()
-        x, y, r = place(radii, float(W), float(height), g_lo, g_hi, int(rng.integers(2**31)))
+        x, y, r = interruptible(
+            place, radii, float(W), float(height), g_lo, g_hi, int(rng.integers(2**31))
+        )
     else:
         x, y, r = _place(radii, width, height, g_lo, g_hi, rng)
     placed = len(r)
@@ -147,6 +150,30 @@ def pack(
         height=float(height),
         class_edges=gradation.class_edges(),
     )
+
+
+def interruptible(fn, *args):
+    """``fn(*args)`` for a compiled function that releases the GIL (``nogil``): in the main
+    thread it runs in a worker thread while the main thread waits in short joins, so that a
+    signal (SIGINT, SIGTERM) stops a packing of minutes at once instead of when it is done (the
+    worker, a daemon, is abandoned with its arrays); elsewhere it is a plain call."""
+    if threading.current_thread() is not threading.main_thread():
+        return fn(*args)
+    out: dict[str, object] = {}
+
+    def work() -> None:
+        try:
+            out["value"] = fn(*args)
+        except BaseException as e:  # pragma: no cover - the compiled code raises nothing
+            out["error"] = e
+
+    worker = threading.Thread(target=work, name="rigidint-packing", daemon=True)
+    worker.start()
+    while worker.is_alive():
+        worker.join(0.05)
+    if "error" in out:  # pragma: no cover
+        raise out["error"]  # type: ignore[misc]
+    return out["value"]
 
 
 class _Pool:
