@@ -172,7 +172,7 @@ def interruptible(fn, *args):
     while worker.is_alive():
         worker.join(0.05)
     if "error" in out:  # pragma: no cover
-        raise out["error"]  # type: ignore[misc]
+        raise out["error"]
     return out["value"]
 
 
