@@ -62,6 +62,25 @@ WATCH = """() => {
 }"""
 
 
+def camera_message(width: int, height: int) -> bytes:
+    """A websocket client's first message, encoded: viser counts a client as connected from
+    its first camera message (looking straight down at the origin from z = 10)."""
+    return msgspec.msgpack.encode(
+        {
+            "type": "ViewerCameraMessage",
+            "wxyz": [1.0, 0.0, 0.0, 0.0],
+            "position": [0.0, 0.0, 10.0],
+            "fov": 1.0,
+            "image_height": height,
+            "image_width": width,
+            "near": 0.01,
+            "far": 1000.0,
+            "look_at": [0.0, 0.0, 0.0],
+            "up_direction": [0.0, 1.0, 0.0],
+        }
+    )
+
+
 def rss_mib() -> float:
     for line in Path("/proc/self/status").read_text().splitlines():
         if line.startswith("VmRSS:"):
@@ -90,19 +109,7 @@ class WsClient:
             url = f"ws://127.0.0.1:{self.port}/"
             subprotocols = [Subprotocol(proto)]
             async with websockets.connect(url, subprotocols=subprotocols, max_size=None) as ws:
-                cam = {
-                    "type": "ViewerCameraMessage",
-                    "wxyz": [1.0, 0.0, 0.0, 0.0],
-                    "position": [0.0, 0.0, 10.0],
-                    "fov": 1.0,
-                    "image_height": 900,
-                    "image_width": 1000,
-                    "near": 0.01,
-                    "far": 1000.0,
-                    "look_at": [0.0, 0.0, 0.0],
-                    "up_direction": [0.0, 1.0, 0.0],
-                }
-                await ws.send(msgspec.msgpack.encode(cam))
+                await ws.send(camera_message(1000, 900))
                 self.ready.set()
                 while not self.stop:
                     try:

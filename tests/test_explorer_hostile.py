@@ -12,6 +12,7 @@ import msgspec
 import viser
 import websockets
 from rigidint_app import build_app
+from rigidint_app.measure import camera_message
 
 
 class RawClient:
@@ -34,19 +35,7 @@ class RawClient:
         proto = f"viser-v{viser.__version__}"
         async with websockets.connect(self.url, subprotocols=[proto], max_size=None) as ws:
             self.ws = ws
-            camera = {  # viser counts a client as connected from its first camera message
-                "type": "ViewerCameraMessage",
-                "wxyz": [1.0, 0.0, 0.0, 0.0],
-                "position": [0.0, 0.0, 10.0],
-                "fov": 1.0,
-                "image_height": 600,
-                "image_width": 800,
-                "near": 0.01,
-                "far": 1000.0,
-                "look_at": [0.0, 0.0, 0.0],
-                "up_direction": [0.0, 1.0, 0.0],
-            }
-            await ws.send(msgspec.msgpack.encode(camera))
+            await ws.send(camera_message(800, 600))
             self.ready.set()
             try:
                 while not self.closed:

@@ -185,18 +185,12 @@ def particle_fill(i: np.ndarray, j: np.ndarray, n: int) -> np.ndarray:
     graph (edges i-j), in CHOLMOD's fill-reducing order (the graph's own order without it)."""
     from scipy.sparse import coo_matrix, identity
 
-    from .ldlt import symbolic
+    from .ldlt import graph_order, symbolic
 
     g = coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n)).tocsc()
     g = (g + g.T + identity(n, format="csc")).tocsc()
-    g.sort_indices()
     try:
-        from sksparse.cholmod import analyze
-
-        from .capture import quiet
-
-        with quiet():
-            P = np.asarray(analyze(g, mode="simplicial").P(), np.int64)
+        P = graph_order(g)
     except ImportError:  # pragma: no cover - without CHOLMOD the graph's order (more fill)
         P = np.arange(n, dtype=np.int64)
     Pinv = np.empty(n, np.int64)

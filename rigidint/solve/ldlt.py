@@ -386,23 +386,29 @@ class LDLFactor:
         )  # fmt: skip
 
 
+def graph_order(g: csc_matrix) -> np.ndarray:
+    """(n,) CHOLMOD's fill-reducing ordering of the symmetric pattern ``g`` (simplicial
+    analysis only, no numeric work); CHOLMOD's messages are captured."""
+    from sksparse.cholmod import analyze
+
+    from .capture import quiet
+
+    g.sort_indices()
+    with quiet():
+        return np.asarray(analyze(g, mode="simplicial").P(), np.int64)
+
+
 def block_order(A: csc_matrix, blocks: np.ndarray) -> np.ndarray:
     """(n,) a fill-reducing ordering of A that keeps each block's rows together (``blocks``
     (n,): the particle of each DOF): CHOLMOD's ordering of the block graph, nine times smaller
     than A's for 3 DOFs a particle, and on these packings as good or better (a square lattice's
     factor: 30 % fewer entries than CHOLMOD's ordering of A itself)."""
     from scipy.sparse import coo_matrix
-    from sksparse.cholmod import analyze
-
-    from .capture import quiet
 
     ids, inv = np.unique(blocks, return_inverse=True)
     c = A.tocoo()
     g = coo_matrix((np.ones(len(c.row)), (inv[c.row], inv[c.col])), shape=(len(ids),) * 2)
-    g = g.tocsc()
-    g.sort_indices()
-    with quiet():
-        pb = np.asarray(analyze(g, mode="simplicial").P(), np.int64)
+    pb = graph_order(g.tocsc())
     rank = np.empty(len(ids), np.int64)
     rank[pb] = np.arange(len(ids))
     return np.lexsort((np.arange(A.shape[0]), rank[inv])).astype(np.int64)
