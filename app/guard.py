@@ -163,6 +163,10 @@ class Guard:
             ok = False  # no tuple-valued controls in this panel
         if not ok:
             return self._put_back(impl)
+        # the value this message brings, for the panel's callbacks: viser runs them later on a
+        # thread pool, when the handle may already hold another value (a refusal's or a frame's
+        # put-back, or the next message's); see ``received``
+        impl.received = value
         if value != updates["value"]:
             # clamped: the browser shows what it typed; send the value the server holds
             message = _messages.GuiUpdateMessage(message.uuid, {"value": value})
@@ -177,6 +181,15 @@ class Guard:
             _messages.GuiUpdateMessage(impl.uuid, {"value": impl.value})
         )
         return None
+
+
+def received(handle, e) -> object:
+    """The value a GUI callback for event ``e`` should act on: the last value its browser sent
+    (checked above), or the handle's own value for a change made at the server (``e.client`` is
+    None: viser then calls the callbacks at once, in the assigning thread)."""
+    if e.client is None:
+        return handle.value
+    return getattr(handle._impl, "received", handle.value)
 
 
 def _is_ack(gui, message) -> bool:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import html
 import math
+import threading
 import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
@@ -23,6 +24,7 @@ from rigidint.errors import RigidintError
 
 from . import export, plots
 from .ack import ACK_LABEL, ack_script_html, parse_ack, with_frame
+from .guard import received
 from .layers import BAND_LABELS, BAND_WIDTH, COLORS
 from .session import MAX_SPEED, Frame
 from .units import UNITS
@@ -126,6 +128,9 @@ def title_html(title: str, description: str) -> str:
 class Panel:
     def __init__(self, viewer: Viewer):
         self.viewer = viewer
+        # viser runs a browser's GUI callbacks on a shared thread pool, several at once: they
+        # take turns here, each acting on the last value its browser sent (``guard.received``)
+        self._turn = threading.RLock()
         self.session = viewer.session
         gui = viewer.target.gui
         self.gui = gui
@@ -273,8 +278,8 @@ class Panel:
             return click
 
         @self.ack.on_update
-        def _(_) -> None:
-            k = parse_ack(self.ack.value)
+        def _(e) -> None:
+            k = parse_ack(received(self.ack, e))
             if k is not None:
                 v.on_ack(k)
 
@@ -287,13 +292,13 @@ class Panel:
         self.clear_selection.on_click(lambda e: v.select(None))
         self.reset_view.on_click(lambda e: v.view.fit_camera())
 
-        @self.speed.on_update
+        @self._on_update(self.speed)
         def _(e: viser.GuiEvent) -> None:
             val = self._number(e, self.speed, 0.0, MAX_SPEED, s.speed)
             if val is not None:
                 s.set_speed(val)
 
-        @self.event.on_update
+        @self._on_update(self.event)
         def _(e: viser.GuiEvent) -> None:
             n = len(s.history())
             val = self._number(e, self.event, 0, n, self._last.get("shown", 0), integer=True)
@@ -306,11 +311,11 @@ class Panel:
         for _label, key, options in MATERIAL_CHOICES:
             self._bind_choice(self.choices[key], key, options)
 
-        @self.seed.on_update
+        @self._on_update(self.seed)
         def _(e: viser.GuiEvent) -> None:
             if not v.allowed(e):
                 return show_value(self.seed, str(s.scene.get("particles.seed")))
-            text = self.seed.value.strip()
+            text = str(received(self.seed, e)).strip()
             old = s.scene.get("particles.seed")
             try:
                 x = float(text)
@@ -322,19 +327,19 @@ class Panel:
             show_value(self.seed, str(seed))
             self._apply(e, {"particles.seed": seed}, self.seed, str(old))
 
-        self.gradation.on_update(self._on_gradation)
+        self._on_update(self.gradation)(self._on_gradation)
 
-        @self.units.on_update
+        @self._on_update(self.units)
         def _(e: viser.GuiEvent) -> None:
-            v.set_units(UNITS.get(self.units.value, UNITS["US"]))
+            v.set_units(UNITS.get(str(received(self.units, e)), UNITS["US"]))
 
         if self.lock is not None:
             lock = self.lock
 
-            @lock.on_update
+            @self._on_update(lock)
             def _(e: viser.GuiEvent) -> None:
                 if e.client is not None:
-                    v.on_lock(bool(lock.value))
+                    v.on_lock(bool(received(lock, e)))
 
         self.csv.on_click(self._send(lambda f: ("rigidint_curve.csv", export.curve_csv(f))))
         self.svg.on_click(
@@ -354,6 +359,19 @@ class Panel:
             e.client.send_file_download(
                 "rigidint_view.png", export.png_bytes(img), save_immediately=True
             )
+
+    def _on_update(self, handle) -> Callable[[Callable[[Any], None]], Callable[[Any], None]]:
+        """``handle.on_update``, the callbacks taking turns (``self._turn``)."""
+
+        def register(fn: Callable[[Any], None]) -> Callable[[Any], None]:
+            def cb(e: Any) -> None:
+                with self._turn:
+                    fn(e)
+
+            handle.on_update(cb)
+            return fn
+
+        return register
 
     def _refuse(self, e: viser.GuiEvent, handle, back: Any, message: str) -> None:
         """Tell that browser (only) and put the control back."""
@@ -375,7 +393,7 @@ class Panel:
         if e.client is not None and not self.viewer.allowed(e):
             show_value(handle, back)
             return None
-        raw = handle.value
+        raw = received(handle, e)
         if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not math.isfinite(raw):
             self._refuse(e, handle, back, f"{handle.label}: {raw!r} is not a number")
             return None
@@ -383,7 +401,7 @@ class Panel:
         if integer:
             val = float(round(val))
         if val != raw or e.client is not None:
-            show_value(handle, type(handle.value)(val) if not integer else int(val))
+            show_value(handle, type(raw)(val) if not integer else int(val))
         return val
 
     def _on_gradation(self, e: viser.GuiEvent) -> None:
@@ -393,7 +411,7 @@ class Panel:
         old = sc.get("particles.gradation")
         if e.client is not None and not self.viewer.allowed(e):
             return show_value(self.gradation, old)
-        g = self.gradation.value
+        g = received(self.gradation, e)
         if g not in ("paper1987", "fuller"):
             return self._refuse(e, self.gradation, old, f"Gradation: {g!r} is not offered")
         if old == g:
@@ -409,7 +427,7 @@ class Panel:
                 self.inputs[key].disabled = g != "fuller" or self.viewer.view_only
 
     def _bind(self, handle, key: str, lo: float, hi: float) -> None:
-        @handle.on_update
+        @self._on_update(handle)
         def _(e: viser.GuiEvent) -> None:
             old = self.session.scene.get(key)
             if handle.disabled:
@@ -419,15 +437,16 @@ class Panel:
                 self._apply(e, {key: val}, handle, min(hi, max(lo, old)))
 
     def _bind_choice(self, handle, key: str, options: tuple[str, ...]) -> None:
-        @handle.on_update
+        @self._on_update(handle)
         def _(e: viser.GuiEvent) -> None:
             old = self.session.scene.get(key)
             if handle.disabled or (e.client is not None and not self.viewer.allowed(e)):
                 return show_value(handle, old)
-            if handle.value not in options:
-                return self._refuse(e, handle, old, f"{handle.label}: {handle.value!r} unknown")
-            if handle.value != old:
-                self._apply(e, {key: handle.value}, handle, old)
+            value = received(handle, e)
+            if value not in options:
+                return self._refuse(e, handle, old, f"{handle.label}: {value!r} unknown")
+            if value != old:
+                self._apply(e, {key: value}, handle, old)
 
     def _apply(self, e: viser.GuiEvent, changes: dict[str, Any], handle, back: Any) -> bool:
         """Ask for the changed scene; if the scene refuses it, tell that browser (only) and put

@@ -242,6 +242,24 @@ def test_the_guard_drops_malformed_updates_before_viser(app):
     assert g.check_update(gui, msg("no-such-control", {"value": 1})) is None
 
 
+def test_a_callback_acts_on_the_value_its_browser_sent(app):
+    """viser runs a browser's callbacks later, on a thread pool: by then a refusal's put-back or a
+    frame may have put another value in the handle (CI saw typed seeds "abc" then "3" end at the
+    old seed). The callback acts on the value the guard checked for that message."""
+    s, v = app.shared, app.viewer
+    seed = v.panel.seed
+    old = s.scene.get("particles.seed")
+    msg = app.guard.check_update(
+        app.server.gui, _messages.GuiUpdateMessage(seed._impl.uuid, {"value": "3"})
+    )
+    assert msg is not None and old != 3
+    seed._impl.value = str(old)  # what a put-back does before the callback runs
+    browser = viser.GuiEvent(client=object(), client_id=1, target=seed)  # type: ignore[arg-type]
+    seed._impl.update_cb[0](browser)
+    assert s.wait_idle(20)
+    assert s.scene.get("particles.seed") == 3 and seed.value == "3"
+
+
 def test_rate_limit_bucket():
     b = Bucket(rate=10.0, burst=20.0)
     passed = sum(b.take() for _ in range(1000))
