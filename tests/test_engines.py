@@ -186,4 +186,5 @@ def test_event_breakdown_accounts_for_the_event():
     ms = {name.strip(" *"): float(v.strip(" *")) for name, v, _ in rows}
     parts = [v for k, v in ms.items() if k not in ("one event", "one warm solve")]
     assert all(v >= 0 for v in parts[:-1]) and ms["one warm solve"] > 0
-    assert sum(parts) == pytest.approx(ms["one event"], abs=2e-3)
+    # each of the parts and the total is rounded to 1e-3 ms in the table
+    assert sum(parts) == pytest.approx(ms["one event"], abs=0.5e-3 * (len(parts) + 1) + 1e-9)

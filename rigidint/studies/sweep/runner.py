@@ -117,7 +117,10 @@ def local_cluster(workers: int | None = None) -> Any:
             threads_per_worker=1,
             processes=True,
             dashboard_address=":0",
-            silence_logs=logging.ERROR,
+            # CRITICAL: a worker whose heartbeat meets the scheduler already closing (SIGTERM,
+            # a busy machine) logs a CommClosedError traceback at ERROR; a task's own error
+            # comes back to the client and into the table
+            silence_logs=logging.CRITICAL,
             env=env,
         )
     finally:
