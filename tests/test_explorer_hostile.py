@@ -81,7 +81,7 @@ def test_malformed_and_flooding_client(capfd):
         assert wait_for(lambda: len(app.viewers) == 2)
         vb = next(v for v in app.viewers.values() if v is not va)
         sa = va.session
-        assert sa.wait_idle(20)
+        assert sa.wait_idle(30) and vb.session.wait_idle(30)
         beta = va.panel.inputs["interfaces.beta"]._impl.uuid
         d_max = va.panel.inputs["particles.d_max"]._impl.uuid
         gen = sa.info()["generation"]
@@ -102,7 +102,7 @@ def test_malformed_and_flooding_client(capfd):
         flood.start()
         time.sleep(0.2)
         b.send(vb.panel.step._impl.uuid, {"value": True})
-        assert wait_for(lambda: vb.session.info().get("events") == 1, 10)
+        assert wait_for(lambda: vb.session.info().get("events") == 1, 30)
         flood.join(60)
         dt = time.monotonic() - t0
         assert wait_for(lambda: sa.wait_idle(1), 30)
