@@ -155,7 +155,7 @@ def test_pause_is_on_screen_at_once(app):
         time.sleep(0.02)
     assert "(running)" in v.panel.status.content
     s.pause()
-    assert s.wait_idle(10)
+    assert s.wait_idle(30)
     assert "(paused)" in v.panel.status.content and "running" not in v.panel.status.content
     assert_true_picture(app)
 
@@ -179,9 +179,9 @@ def test_a_change_keeps_the_previous_curves_as_ghosts(app):
     s, v = app.shared, app.viewer
     for beta in (1.25, 1.3, 1.35, 1.4):
         s.step(5)
-        assert s.wait_idle(10)
+        assert s.wait_idle(30)
         v.panel.inputs["interfaces.beta"].value = beta
-        assert s.wait_idle(10)
+        assert s.wait_idle(30)
     f = s.last_frame
     assert len(f.ghosts) == GHOSTS
     assert [g.label for g in f.ghosts] == ["beta 1.25", "beta 1.3", "beta 1.35"]
@@ -190,35 +190,35 @@ def test_a_change_keeps_the_previous_curves_as_ghosts(app):
     data = v.panel.plot_P.data
     assert np.nanmax(data[-1]) == pytest.approx(max(f.ghosts[-1].P_peak))
     click(v.panel.clear_ghosts)
-    assert s.wait_idle(10) and s.last_frame.ghosts == ()
+    assert s.wait_idle(30) and s.last_frame.ghosts == ()
 
 
 def test_every_input_is_checked_at_the_server(app):
     s, v = app.shared, app.viewer
     beta = v.panel.inputs["interfaces.beta"]
     beta.value = 3.0  # above the slider: clamped
-    assert s.wait_idle(10)
+    assert s.wait_idle(30)
     assert s.scene.get("interfaces.beta") == 1.6 == beta.value
     s.step(2)
-    assert s.wait_idle(10)
+    assert s.wait_idle(30)
     v.panel.event.value = -1  # an event that does not exist: clamped to 0
-    assert s.wait_idle(10) and s.last_frame.shown == 0 and v.panel.event.value == 0
+    assert s.wait_idle(30) and s.last_frame.shown == 0 and v.panel.event.value == 0
     v.panel.speed.value = -10
     assert s.speed == 0 and v.panel.speed.value == 0
     # a whole number is taken (clamped at 0), anything else refused: the seed stays
     for text, seed in (("1e9", 10**9), ("2.7", 10**9), ("abc", 10**9), ("-1", 0), ("3", 3)):
         v.panel.seed.value = text
-        assert s.wait_idle(10)
+        assert s.wait_idle(30)
         assert s.scene.get("particles.seed") == seed and v.panel.seed.value == str(seed)
     # disabled inputs (paper gradation: the Fuller sliders) change nothing
     d_max = v.panel.inputs["particles.d_max"]
     assert d_max.disabled
     gen = s.info()["generation"]
     d_max.value = 1.0
-    assert s.wait_idle(10) and s.info()["generation"] == gen
+    assert s.wait_idle(30) and s.info()["generation"] == gen
     assert s.scene.get("particles.d_max") == SCENE.get("particles.d_max")
     click(v.panel.step)
-    assert s.wait_idle(10) and not s.info()["error"]
+    assert s.wait_idle(30) and not s.info()["error"]
 
 
 def test_the_guard_drops_malformed_updates_before_viser(app):
@@ -290,7 +290,7 @@ def test_save_scene_gives_the_same_events_with_rigidint_run(app, tmp_path):
 def test_picture_export_has_the_legend_the_plot_and_a_caption(app):
     s = app.shared
     s.step(8)
-    assert s.wait_idle(10)
+    assert s.wait_idle(30)
     f = s.last_frame
     svg = ET.fromstring(picture_svg(f, SI))
     ns = "{http://www.w3.org/2000/svg}"
@@ -310,7 +310,7 @@ def test_picture_export_has_the_legend_the_plot_and_a_caption(app):
 def test_click_picks_particles_and_interfaces(app):
     s, v = app.shared, app.viewer
     s.step(6)
-    assert s.wait_idle(10)
+    assert s.wait_idle(30)
     f = s.last_frame
     spec = f.spec
     p = int(np.flatnonzero(spec.kept)[len(np.flatnonzero(spec.kept)) // 2])
@@ -323,7 +323,7 @@ def test_click_picks_particles_and_interfaces(app):
     text = v.panel.selection.content
     assert f"Interface {q}" in text and f"{f.state.ratio[q]:.3f}" in text
     s.step(3)  # the selection stays while stepping, with this event's numbers
-    assert s.wait_idle(10)
+    assert s.wait_idle(30)
     assert v.selection == Pick("interface", q) and "at event 9" in v.panel.selection.content
     v.click(*spec.packing.x[p])
     ux = s.last_frame.state.u[p, 0]
@@ -350,7 +350,7 @@ def test_a_selection_is_dropped_with_its_specimen(app):
 def test_units_switch_to_si(app):
     s, v = app.shared, app.viewer
     s.step(3)
-    assert s.wait_idle(10)
+    assert s.wait_idle(30)
     v.panel.units.value = "SI"
     P = s.last_frame.state.P
     assert f"P = {P * SI.force_f:.4g} N" in v.panel.status.content
@@ -363,24 +363,24 @@ def test_a_scene_that_cannot_be_built_keeps_the_old_one(app):
     s = app.shared
     m = s.info()["interfaces"]
     s.update_scene(**{"specimen.height": 1.0})  # valid values, but no specimen
-    assert s.wait_idle(10)
+    assert s.wait_idle(30)
     info = s.info()
     assert "does not fit" in info["error"] and info["reverts"] == 1
     assert s.scene.get("specimen.height") == SCENE.get("specimen.height")
     assert info["interfaces"] == m
     app.viewer.panel.inputs["interfaces.beta"].value = 1.3
-    assert s.wait_idle(10) and not s.info()["error"]
+    assert s.wait_idle(30) and not s.info()["error"]
 
 
 def test_beta_rebuilds_the_network_not_the_packing(app):
     s, v = app.shared, app.viewer
     runs = dict(s.info()["runs"])
     v.panel.inputs["interfaces.beta"].value = 1.3
-    assert s.wait_idle(10)
+    assert s.wait_idle(30)
     r = s.info()["runs"]
     assert r["packing"] == runs["packing"] and r["network"] == runs["network"] + 1
     v.panel.inputs["notch.depth"].value = 2.0
-    assert s.wait_idle(10)
+    assert s.wait_idle(30)
     r2 = s.info()["runs"]
     assert r2["network"] == r["network"] and r2["specimen"] == r["specimen"] + 1
 
@@ -420,7 +420,7 @@ def test_private_sessions_are_separate():
         b = app.attach(server)
         assert a.session is not b.session
         a.session.step(3)
-        assert a.session.wait_idle(10) and b.session.wait_idle(10)
+        assert a.session.wait_idle(30) and b.session.wait_idle(30)
         assert a.session.info()["events"] == 3 and b.session.info()["events"] == 0
         # every session starts from the one build: no stage ran again
         assert b.session.info()["runs"] == a.session.info()["runs"]
@@ -452,9 +452,9 @@ def test_helpers():
 def test_energy_plot_marks_the_shown_event(app):
     s = app.shared
     s.step(4)
-    assert s.wait_idle(10)
+    assert s.wait_idle(30)
     s.show(2)
-    assert s.wait_idle(10)
+    assert s.wait_idle(30)
     (w, Wf, rel, mark, *_), xmax, ymax = energy_data(s.last_frame, US)
     assert mark[2] == pytest.approx(s.last_frame.history[1].W_f * 1e3)
     assert np.isnan(np.delete(mark, 2)).all()

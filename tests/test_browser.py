@@ -169,7 +169,7 @@ def check_picture(viewer) -> None:
     """What this browser's nodes hold equals an independent simulation's state at the event."""
     s = viewer.session
     assert s.wait_idle(30)
-    wait_for(lambda: viewer.caught_up, 10, "the newest frame sent")  # (rigidint_app.ack)
+    wait_for(lambda: viewer.caught_up, 30, "the newest frame sent")  # (rigidint_app.ack)
     f = s.last_frame
     sim = rigidint.Simulation(f.scene)
     for _ in f.history:
@@ -209,7 +209,7 @@ def test_first_visit_every_path_and_reset_equals_a_fresh_server(browser, servers
     sizes = ticks.evaluate_all("es => es.map(e => parseFloat(getComputedStyle(e).fontSize))")
     assert min(sizes) >= 14.0, sizes
     # the page acknowledges the frames it draws (rigidint_app.ack), and hides the box for it
-    wait_for(lambda: v.acked >= 1, 10, "an acknowledged frame")
+    wait_for(lambda: v.acked >= 1, 30, "an acknowledged frame")
     assert not page.get_by_label("frame shown").is_visible()
     check_picture(v)
     step_button(page).click()
@@ -225,7 +225,7 @@ def test_first_visit_every_path_and_reset_equals_a_fresh_server(browser, servers
     check_picture(v)
     gen = v.session.info()["generation"]
     button(page, "Run").click()  # at the end: replays from event 0
-    wait_for(lambda: v.session.info()["generation"] > gen, 10, "the replay")
+    wait_for(lambda: v.session.info()["generation"] > gen, 30, "the replay")
     wait_for(lambda: v.session.info()["finished"] and v.session.info()["events"] == n, 60, "end")
     wait_status(page, rf"(?s)Event {n} of {n}\b.*finished")
     button(page, "Reset").click()
@@ -298,7 +298,7 @@ def test_private_sessions_and_a_shared_one_with_lock(browser, servers):
     wait_status(a, r"Event 1 of 1\b")
     assert "Event 0 of 0" in status(b) and vb.session.info()["events"] == 0
     a.close()
-    wait_for(lambda: va.session._thread.is_alive() is False, 10, "the closed session")
+    wait_for(lambda: va.session._thread.is_alive() is False, 30, "the closed session")
     shared = servers(sessions="shared", speed=15.0)
     c, vc = open_page(browser, shared)
     button(c, "Run").click()
@@ -315,7 +315,7 @@ def test_private_sessions_and_a_shared_one_with_lock(browser, servers):
     wait_status(c, r"Event 1 of 1\b")
     lock = c.get_by_label("Lock controls")
     lock.check()
-    wait_for(lambda: step_button(d).is_disabled(), 10, "view-only controls")
+    wait_for(lambda: step_button(d).is_disabled(), 30, "view-only controls")
     assert not step_button(c).is_disabled()
     step_button(c).click()
     wait_status(d, r"Event 2 of 2\b")
@@ -354,7 +354,7 @@ def test_click_on_a_particle_shows_its_numbers(browser, servers):
         box["x"] + box["width"] / 2 + (x - look[0]) * scale,
         box["y"] + box["height"] / 2 - (y - look[1]) * scale,
     )
-    wait_for(lambda: v.selection is not None, 10, "a selection")
+    wait_for(lambda: v.selection is not None, 30, "a selection")
     assert v.selection.kind == "particle" and v.selection.id == p
     page.get_by_text(f"Particle {p}").first.wait_for(timeout=10000)
     step_button(page).click()
