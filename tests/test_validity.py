@@ -268,3 +268,28 @@ def test_progress_bars_only_on_a_terminal(capsys):
     bar.update(None)
     bar.close()
     assert capsys.readouterr().err == ""
+
+
+#: QA: closure with contacts held open (closure_cycles = "open") and a high friction; at event
+#: 117 the held-open contacts close again and P_after came out 1.31 P_peak with exit 0
+STIFFENING = {
+    "interfaces.closure": True,
+    "interfaces.closure_cycles": "open",
+    "interfaces.cracked_shear": "friction",
+    "interfaces.friction": 1e3,
+    "interfaces.shear": "mohr_coulomb",
+    "interfaces.softening": "exponential",
+    "interfaces.teeth": 3,
+    "run.max_events": 130,
+}
+
+
+@pytest.mark.parametrize("engine", ["reference", "auto"])
+def test_a_contact_that_stiffens_the_specimen_is_refused(engine):
+    import rigidint
+
+    sim = rigidint.Simulation(rigidint.load_scene("paper1987", STIFFENING), engine=engine)
+    with pytest.raises(RigidintError, match=r"^interfaces.closure_cycles: event 117: P_after"):
+        sim.run()
+    assert len(sim.events) == 116
+    assert all(ev.P_after <= ev.P_peak * (1 + 1e-8) for ev in sim.events)

@@ -90,3 +90,25 @@ def check_event(
             where + f"P_after = {P_after:.6g} lbf is not in [0, P_peak = {P_peak:.6g}]: cracking "
             "cannot stiffen the specimen"
         )
+
+
+def check_contact(
+    index: int, P_peak: float, P_after: float, w: float, P0: float, cycles: str
+) -> None:
+    """With closure, a consistent contact set cannot stiffen the specimen either (cracking only
+    lowers the energy that the unilateral contact problem minimizes): P_after above P_peak means
+    the contact set of an earlier state was not the consistent one (held open by
+    ``closure_cycles = "open"``), and the loads of those states are wrong."""
+    if P_after <= P_peak + EVENT_TOL * abs(P0) * w:
+        return
+    key = "interfaces.closure_cycles" if cycles == "open" else "interfaces.closure"
+    cause = (
+        'contacts held open at an earlier event (closure_cycles = "open") closed again'
+        if cycles == "open"
+        else "the contact set closed"
+    )
+    raise RigidintError(
+        f"{key}: event {index}: P_after = {P_after:.6g} lbf exceeds P_peak = {P_peak:.6g}: "
+        f"{cause} and stiffened the specimen, so the loads before it are not exact; "
+        'refine interfaces.teeth, lower interfaces.friction or use closure_cycles = "error"'
+    )

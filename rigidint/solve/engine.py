@@ -325,10 +325,17 @@ class Engine:
         if self.law is not None:  # closure, friction: the contact set after the event
             self._unit = self.law.iterate(self)
         P_after = self._unit[3] * w_c
-        # a contact that closes (interfaces.closure) may stiffen: only the lower bound applies;
         # a secant stiffness below SEPARATED * P0 is rounding noise (a separated specimen)
-        closing = self.law is not None and self.law.params.closure
-        P_chk = min(P_after, P_peak) if closing else P_after
+        P_chk = P_after
+        if self.law is not None and self.law.params.closure:
+            checks.check_contact(
+                len(self.history) + 1,
+                P_peak,
+                P_after,
+                w_c,
+                self._P0,
+                self.law.params.closure_cycles,
+            )
         if abs(P_after) <= SEPARATED * self._P0 * w_c:
             P_chk = max(P_chk, 0.0)
         checks.check_event(len(self.history) + 1, w_c, P_peak, P_chk, self.w_bound, self._P0)
