@@ -293,3 +293,14 @@ def test_a_contact_that_stiffens_the_specimen_is_refused(engine):
         sim.run()
     assert len(sim.events) == 116
     assert all(ev.P_after <= ev.P_peak * (1 + 1e-8) for ev in sim.events)
+
+
+def test_material_range_includes_its_edges_and_names_the_value_exactly():
+    """QA: E = 1e-3, G = 1e-7 (G/E = 1e-4, the documented edge) was refused as "G/E = 0.0001",
+    the ratio rounding to 9.999999999999999e-05; E = 1.0000001e12 was refused as "got 1e+12"."""
+    checks.check_material(1e-3, 1e-7, 1e-12)  # G/E and ft/E at their lower edges
+    checks.check_material(1e12, 1e14, 1e11)  # at the upper edges
+    with pytest.raises(RigidintError, match=r"got 1\.0000001e\+12$"):
+        checks.check_material(1.0000001e12, 1e12, 1e6)
+    with pytest.raises(RigidintError, match="^material.G: "):
+        checks.check_material(1e-3, 0.99e-7, 1e-6)

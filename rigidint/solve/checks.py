@@ -28,20 +28,32 @@ EVENT_TOL = 1e-8
 ENERGY_TOL = 1e-8
 
 
+def _num(x: float) -> str:
+    """x as short as it reads back exactly (1e+12, but 1.0000001e+12, not 1e+12)."""
+    return next(t for p in range(6, 18) if float(t := f"{x:.{p}g}") == x or p == 17)
+
+
+def _inside(x: float, lo: float, hi: float) -> bool:
+    """lo <= x <= hi, the documented bounds included despite the ratio's rounding
+    (1e-7 / 1e-3 = 9.999999999999999e-05)."""
+    return bool(np.isfinite(x) and lo * (1 - 1e-12) <= x <= hi * (1 + 1e-12))
+
+
 def check_material(E: float, G: float, ft: float) -> None:
     """Refuse material magnitudes outside the documented range (one line naming the key)."""
     lo, hi = E_RANGE
     if not (np.isfinite(E) and lo <= E <= hi):
-        raise RigidintError(f"material.E: must be in [{lo:g}, {hi:g}] psi, got {E:g}")
+        raise RigidintError(f"material.E: must be in [{lo:g}, {hi:g}] psi, got {_num(E)}")
     lo, hi = G_OVER_E
-    if not (np.isfinite(G) and lo <= G / E <= hi):
+    if not _inside(G / E, lo, hi):
         raise RigidintError(
-            f"material.G: G/E must be in [{lo:g}, {hi:g}], got G = {G:g} (G/E = {G / E:.3g})"
+            f"material.G: G/E must be in [{lo:g}, {hi:g}], got G = {_num(G)} (G/E = {G / E:.3g})"
         )
     lo, hi = FT_OVER_E
-    if not (np.isfinite(ft) and lo <= ft / E <= hi):
+    if not _inside(ft / E, lo, hi):
         raise RigidintError(
-            f"material.ft: ft/E must be in [{lo:g}, {hi:g}], got ft = {ft:g} (ft/E = {ft / E:.3g})"
+            f"material.ft: ft/E must be in [{lo:g}, {hi:g}], got ft = {_num(ft)} "
+            f"(ft/E = {ft / E:.3g})"
         )
 
 
