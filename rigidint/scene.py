@@ -341,6 +341,9 @@ def _positive(name: str, v: float) -> None:
 
 #: the largest specimen dimension accepted, in in (about 25 km: beyond it squares overflow)
 MAX_LENGTH = 1e6
+#: the thinnest specimen accepted, in in: below about 1e-200 the stiffnesses E t underflow and the
+#: solver's identities fail; 1e-6 in (25 nm) is far below any mortar layer
+MIN_THICKNESS = 1e-6
 
 
 def _check_ranges(v: dict[str, dict[str, Any]], base: Path) -> None:
@@ -352,6 +355,10 @@ def _check_ranges(v: dict[str, dict[str, Any]], base: Path) -> None:
     for k in ("width", "height", "thickness"):
         if s[k] != "auto" and s[k] > MAX_LENGTH:
             raise RigidintError(f"specimen.{k}: must be at most {MAX_LENGTH:g} in, got {s[k]:g}")
+    if s["thickness"] < MIN_THICKNESS:
+        raise RigidintError(
+            f"specimen.thickness: must be at least {MIN_THICKNESS:g} in, got {s['thickness']:g}"
+        )
     if s["boundary"] not in ("particles", "interfaces"):
         raise RigidintError(
             f"specimen.boundary: {s['boundary']!r} unknown (particles or interfaces)"
@@ -363,12 +370,18 @@ def _check_ranges(v: dict[str, dict[str, Any]], base: Path) -> None:
         )
     for k in ("E", "G", "ft"):
         _positive(f"material.{k}", m[k])
-    from .solve.checks import check_material  # the documented range (issue 10)
+    from .solve.checks import FT_OVER_E, check_material  # the documented range (issue 10)
 
     check_material(m["E"], m["G"], m["ft"])
     if not v["interfaces"]["beta"] > 1:
         raise RigidintError(f"interfaces.beta: must be > 1, got {v['interfaces']['beta']}")
     _check_law(v["interfaces"])
+    c_min = FT_OVER_E[0] * m["E"]  # a cohesion is a strength, in ft's documented range
+    if v["interfaces"]["shear"] == "mohr_coulomb" and v["interfaces"]["cohesion"] < c_min:
+        raise RigidintError(
+            f"interfaces.cohesion: must be at least {FT_OVER_E[0]:g} E = {c_min:g} psi (a "
+            f"strength, like material.ft), got {v['interfaces']['cohesion']:g}"
+        )
     if v["notch"]["depth"] < 0:
         raise RigidintError(f"notch.depth: must be >= 0, got {v['notch']['depth']}")
     if v["notch"]["edge"] == "bottom" and v["notch"]["depth"] >= s["height"]:

@@ -304,3 +304,26 @@ def test_material_range_includes_its_edges_and_names_the_value_exactly():
         checks.check_material(1.0000001e12, 1e12, 1e6)
     with pytest.raises(RigidintError, match="^material.G: "):
         checks.check_material(1e-3, 0.99e-7, 1e-6)
+
+
+@pytest.mark.parametrize(
+    ("sets", "line"),
+    [
+        # an OverflowError traceback (exit 1) in the shear law's energy at event 1
+        (
+            ["interfaces.shear='mohr_coulomb'", "interfaces.cohesion=1e-200"],
+            "rigidint: error: interfaces.cohesion: must be at least 1e-09 E",
+        ),
+        # refused as "solver: event 1: ... a near-mechanism", which names no parameter
+        (["specimen.thickness=1e-200"], "rigidint: error: specimen.thickness: must be at least"),
+        # "the largest disc ... does not fit in the specimen (None x 1e-300 in)"
+        (["specimen.height=1e-300"], "rigidint: error: particles: the largest disc (d = 1.6 in)"),
+    ],
+)
+def test_magnitudes_beyond_the_range_are_refused_naming_the_key(sets, line, tmp_path, capsys):
+    out = tmp_path / "out"
+    args = ["run", "paper1987", "--quiet", "--out", str(out)]
+    assert main(args + [a for s in sets for a in ("--set", s)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(line) and err.count("\n") == 1 and "None" not in err
+    assert not out.exists()

@@ -100,7 +100,7 @@ def pack(
     ):
         raise RigidintError(
             f"particles: the largest disc (d = {2 * radii.max():.3g} in) does not fit in the "
-            f"specimen ({width} x {height} in)"
+            f"specimen ({'auto' if width is None else f'{width:g}'} x {height:g} in)"
         )
     if len(radii) > COMPILED_ABOVE:
         from .front import place
