@@ -388,3 +388,18 @@ def test_a_bad_value_in_a_set_list_is_refused_before_any_work(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "interfaces.beta" in err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("missing", ["distributed", "matplotlib"])
+def test_sweep_without_its_extra_is_one_line_and_writes_nothing(
+    missing, tmp_path, capsys, monkeypatch
+):
+    """QA: a plain `pip install rigidint` then `rigidint sweep` ended in a ModuleNotFoundError
+    traceback after writing DIR/sweep.json."""
+    monkeypatch.setitem(sys.modules, missing, None)  # import raises ImportError
+    out = tmp_path / "sw"
+    assert cli_main(["sweep", "paper1987", "--seeds", "0:2", "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    need = f"sweep: needs {missing}; install the extra: pip install 'rigidint[sweep]'"
+    assert err == f"rigidint: error: {need}\n"
+    assert not out.exists()

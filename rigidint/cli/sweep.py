@@ -87,6 +87,14 @@ def make_plan(args: argparse.Namespace) -> Plan:
 
 
 def main(args: argparse.Namespace) -> int:
+    try:  # before anything is read or written (was a ModuleNotFoundError traceback)
+        import distributed  # noqa: F401
+        import matplotlib  # noqa: F401
+    except ImportError as e:
+        raise RigidintError(
+            f"sweep: needs {e.name or 'dask.distributed'}; install the extra: "
+            "pip install 'rigidint[sweep]'"
+        ) from None
     plan = make_plan(args)
     if args.workers is not None and args.workers < 1:
         raise RigidintError(f"--workers: must be >= 1, got {args.workers}")
