@@ -276,3 +276,35 @@ def test_serve_refuses_a_bad_port_or_host_in_one_line(args, names):
     )
     assert out.returncode == 2
     assert out.stderr.count("\n") == 1 and names in out.stderr and "Traceback" not in out.stderr
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--sizes", "foo"], "--sizes: 'foo' unknown (a comma list of: paper, 3k,"),
+        (["--sizes", "paper,"], "--sizes: '' unknown"),
+        (["--repeat", "0"], "--repeat: must be >= 1, got 0"),
+    ],
+)
+def test_bench_refuses_bad_arguments_before_measuring(args, message, tmp_path, capsys):
+    """QA: an unknown size was ignored (an empty table, a matplotlib warning, exit 0); --repeat 0
+    an AssertionError traceback."""
+    from rigidint.cli.main import main
+
+    out = tmp_path / "b"
+    assert main(["bench", "--out", str(out), *args]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"rigidint: error: {message}") and err.count("\n") == 1
+    assert not out.exists()
+
+
+def test_bench_without_matplotlib_is_one_line(tmp_path, capsys, monkeypatch):
+    from rigidint.cli.main import main
+
+    monkeypatch.setitem(sys.modules, "matplotlib", None)
+    assert main(["bench", "--out", str(tmp_path / "b"), "--sizes", "paper"]) == 2
+    assert capsys.readouterr().err == (
+        "rigidint: error: bench: needs matplotlib; install the extra: pip install "
+        "'rigidint[report]'\n"
+    )
+    assert not (tmp_path / "b").exists()

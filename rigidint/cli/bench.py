@@ -15,7 +15,27 @@ def add_parser(sub) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from ..studies.bench import run_benchmark
+    from ..errors import RigidintError
+    from ..studies.bench import BIG, BUILT, SIZES, run_benchmark
 
-    run_benchmark(args.sizes.split(","), Path(args.out), args.repeat, args.big)
+    try:  # bench.png (was a ModuleNotFoundError traceback after the whole benchmark)
+        import matplotlib  # noqa: F401
+    except ImportError:
+        raise RigidintError(
+            "bench: needs matplotlib; install the extra: pip install 'rigidint[report]'"
+        ) from None
+    known = ["paper"] + [s[0] for s in SIZES + BUILT + BIG]
+    wanted = [w.strip() for w in args.sizes.split(",")]
+    bad = [w for w in wanted if w not in known]
+    if bad or not wanted:  # was ignored: an empty table and a matplotlib warning
+        raise RigidintError(
+            f"--sizes: {', '.join(repr(b) for b in bad)} unknown (a comma list of: "
+            f"{', '.join(known)})"
+        )
+    if args.repeat < 1:  # was an AssertionError traceback
+        raise RigidintError(f"--repeat: must be >= 1, got {args.repeat}")
+    out = Path(args.out)
+    if not args.out.strip() or (out.exists() and not out.is_dir()):
+        raise RigidintError(f"--out: {args.out!r} is not a folder")
+    run_benchmark(wanted, out, args.repeat, args.big)
     return 0
