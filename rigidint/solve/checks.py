@@ -28,20 +28,32 @@ EVENT_TOL = 1e-8
 ENERGY_TOL = 1e-8
 
 
+def _num(x: float) -> str:
+    """x as short as it reads back exactly (1e+12, but 1.0000001e+12, not 1e+12)."""
+    return next(t for p in range(6, 18) if float(t := f"{x:.{p}g}") == x or p == 17)
+
+
+def _inside(x: float, lo: float, hi: float) -> bool:
+    """lo <= x <= hi, the documented bounds included despite the ratio's rounding
+    (1e-7 / 1e-3 = 9.999999999999999e-05)."""
+    return bool(np.isfinite(x) and lo * (1 - 1e-12) <= x <= hi * (1 + 1e-12))
+
+
 def check_material(E: float, G: float, ft: float) -> None:
     """Refuse material magnitudes outside the documented range (one line naming the key)."""
     lo, hi = E_RANGE
     if not (np.isfinite(E) and lo <= E <= hi):
-        raise RigidintError(f"material.E: must be in [{lo:g}, {hi:g}] psi, got {E:g}")
+        raise RigidintError(f"material.E: must be in [{lo:g}, {hi:g}] psi, got {_num(E)}")
     lo, hi = G_OVER_E
-    if not (np.isfinite(G) and lo <= G / E <= hi):
+    if not _inside(G / E, lo, hi):
         raise RigidintError(
-            f"material.G: G/E must be in [{lo:g}, {hi:g}], got G = {G:g} (G/E = {G / E:.3g})"
+            f"material.G: G/E must be in [{lo:g}, {hi:g}], got G = {_num(G)} (G/E = {G / E:.3g})"
         )
     lo, hi = FT_OVER_E
-    if not (np.isfinite(ft) and lo <= ft / E <= hi):
+    if not _inside(ft / E, lo, hi):
         raise RigidintError(
-            f"material.ft: ft/E must be in [{lo:g}, {hi:g}], got ft = {ft:g} (ft/E = {ft / E:.3g})"
+            f"material.ft: ft/E must be in [{lo:g}, {hi:g}], got ft = {_num(ft)} "
+            f"(ft/E = {ft / E:.3g})"
         )
 
 
@@ -90,3 +102,25 @@ def check_event(
             where + f"P_after = {P_after:.6g} lbf is not in [0, P_peak = {P_peak:.6g}]: cracking "
             "cannot stiffen the specimen"
         )
+
+
+def check_contact(
+    index: int, P_peak: float, P_after: float, w: float, P0: float, cycles: str
+) -> None:
+    """With closure, a consistent contact set cannot stiffen the specimen either (cracking only
+    lowers the energy that the unilateral contact problem minimizes): P_after above P_peak means
+    the contact set of an earlier state was not the consistent one (held open by
+    ``closure_cycles = "open"``), and the loads of those states are wrong."""
+    if P_after <= P_peak + EVENT_TOL * abs(P0) * w:
+        return
+    key = "interfaces.closure_cycles" if cycles == "open" else "interfaces.closure"
+    cause = (
+        'contacts held open at an earlier event (closure_cycles = "open") closed again'
+        if cycles == "open"
+        else "the contact set closed"
+    )
+    raise RigidintError(
+        f"{key}: event {index}: P_after = {P_after:.6g} lbf exceeds P_peak = {P_peak:.6g}: "
+        f"{cause} and stiffened the specimen, so the loads before it are not exact; "
+        'refine interfaces.teeth, lower interfaces.friction or use closure_cycles = "error"'
+    )
