@@ -24,6 +24,7 @@ from rigidint.errors import RigidintError
 
 from . import export, plots
 from .ack import ACK_LABEL, ack_script_html, parse_ack, with_frame
+from .exponent import exponent_script_html
 from .guard import received
 from .layers import BAND_LABELS, BAND_WIDTH, COLORS
 from .session import MAX_SPEED, Frame
@@ -121,7 +122,7 @@ def title_html(title: str, description: str) -> str:
         f'<div style="font-size:14px"><b style="font-size:16px">{html.escape(title)}</b>'
         f'<p style="margin:4px 0 0 0">{html.escape(description)}</p></div>'
         f'<img src="data:image/gif;base64,invalid" style="display:none" '
-        f"onerror=\"document.title='{js}'\">" + ack_script_html() + STYLE
+        f"onerror=\"document.title='{js}'\">" + ack_script_html() + exponent_script_html() + STYLE
     )
 
 

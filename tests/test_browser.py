@@ -289,6 +289,45 @@ def test_bad_values_in_every_box_then_step(browser, servers):
     assert seed.input_value() == "3"
 
 
+def number_box(page, label: str):
+    """The number box of the control whose label starts with ``label``."""
+    boxes = number_inputs(page)
+    labels = boxes.evaluate_all(
+        """els => els.map(e => {
+            for (let p = e.parentElement; p; p = p.parentElement) {
+                const l = p.querySelector('label'); if (l) return l.innerText;
+            }
+            return '';
+        })"""
+    )
+    return boxes.nth(next(k for k, text in enumerate(labels) if text.startswith(label)))
+
+
+def test_a_number_with_an_exponent_is_that_number(browser, servers):
+    """Mantine's number box drops the letter e (QA: 1e9 in Cohesion ran 19): the page writes it
+    out, so 1e9 is clamped to the box's maximum, whether filled at once or typed key by key."""
+    srv = servers()
+    page, v = open_page(browser, srv)
+    s = v.session
+    cohesion = number_box(page, "Cohesion c")
+    g_f = number_box(page, "Fracture energy G_F")
+    for box, key, how, text, want in (
+        (cohesion, "interfaces.cohesion", "fill", "1e9", 2000.0),  # clamped to the maximum
+        (cohesion, "interfaces.cohesion", "keys", "3e2", 300.0),
+        (cohesion, "interfaces.cohesion", "fill", "1e309", 2000.0),  # beyond a double
+        (g_f, "interfaces.G_F", "fill", "2.5e-3", 0.0025),
+        (g_f, "interfaces.G_F", "keys", "1e-1", 0.1),
+    ):
+        if how == "fill":
+            box.fill(text)
+        else:
+            box.fill("")
+            box.press_sequentially(text, delay=30)
+        box.press("Enter")
+        wait_for(lambda k=key, w=want: s.scene.get(k) == pytest.approx(w), 30, f"{text} -> {want}")
+    assert s.wait_idle(30) and not s.info()["error"]
+
+
 def test_private_sessions_and_a_shared_one_with_lock(browser, servers):
     srv = servers()
     a, va = open_page(browser, srv)
