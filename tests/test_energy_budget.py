@@ -34,6 +34,22 @@ def test_budget_parts_add_up_and_the_path_separates(softening):
     less = path.copy()
     less[k] = False
     assert fpz.cracks_to_separate(spec, less, np.zeros(spec.m, bool)) > 0
+    assert b.tiling == energy.tiling_ratio(spec) and 0.7 < b.tiling < 1.0  # arcs: below 1
     assert b.path_area == pytest.approx(
         float((spec.network.A[spec.network_id] * spec.thickness)[path].sum())
     )
+
+
+@pytest.mark.parametrize("beta", [1.2, 1.27, 1.4])
+def test_tiling_ratio_of_the_triangular_lattice_is_sqrt3_A_over_d(beta):
+    """Equal discs on a triangular lattice (spacing d = 1.1 in, six equal chords A per disc): the
+    chords' triangles cover sqrt(3) A / d of the area, 1 where R = beta r = d / sqrt(3) (beta =
+    1.27: the chords are the sides of the hexagonal cells, a tiling). Within 3 %: the window's
+    edge cuts cells (measured 1.3-1.7 %)."""
+    spec = rigidint.Simulation(rigidint.load_scene("lattice", {"interfaces.beta": beta})).specimen
+    A = spec.network.A
+    assert np.ptp(A) < 1e-9 * A[0]  # equal to the csv coordinates' rounding
+    want = np.sqrt(3) * A[0] / 1.1
+    assert energy.tiling_ratio(spec) == pytest.approx(want, rel=0.03)
+    if beta == 1.27:
+        assert energy.tiling_ratio(spec) == pytest.approx(1.0, rel=0.03)

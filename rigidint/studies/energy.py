@@ -16,6 +16,11 @@ capacity; intact interfaces cannot be cut), and the interfaces **off** it (micro
 and branches). The path's interfaces have a total area ``sum A t``; over the ligament's area
 ``(W - a) t`` that is its **tortuosity** (1 for a straight crack along chords that all lie on the
 ligament).
+
+The chords are not a tiling: how much of a cut through the specimen their areas cover is the
+network's **tiling ratio** ``tiling_ratio`` (``sum A d / 2`` over the interfaces inside the
+specimen's interior, over that interior's area; 1 for cells that tile the plane, whose facets are
+the chords: each cell's area is the sum over its facets of ``A a / 2``).
 """
 
 from __future__ import annotations
@@ -45,6 +50,7 @@ class EnergyBudget:
     ligament: float  # (W - a) t
     path_interfaces: int
     damaged: int  # interfaces that passed at least one tooth
+    tiling: float = float("nan")  # the network's tiling ratio (tiling_ratio)
 
     @property
     def off_path(self) -> float:
@@ -67,6 +73,7 @@ class EnergyBudget:
             "off_path": self.off_path * s,
             "redistribution": self.redistribution * s,
             "tortuosity": self.tortuosity,
+            "tiling": self.tiling,
         }
 
 
@@ -114,6 +121,26 @@ def crack_path(spec: Specimen, energy: np.ndarray, broken: np.ndarray) -> np.nda
     return seen[i] != seen[j]
 
 
+def tiling_ratio(spec: Specimen, margin: float | None = None) -> float:
+    """How much of the specimen's area the interfaces' chords stand for: ``sum A d / 2`` over the
+    disc-disc interfaces (network geometry, notch-cut pairs too) whose centers lie at least
+    ``margin`` in (default 1.5 d_max) inside every edge, over that window's area; d = a_i + a_j
+    is the center distance. Cells that tile the plane with the chords as their facets give 1
+    (a cell's area is the sum over its facets of ``A a / 2``); arcs (no neighbor) give less,
+    chords that overlap more. A regular triangular lattice of spacing d: ``sqrt(3) A / d``."""
+    net, p = spec.network, spec.packing
+    n = spec.n_discs if spec.n_discs >= 0 else p.n
+    m = 1.5 * 2 * float(p.r[:n].max()) if margin is None else margin
+    x0, y0, x1, y1 = m, m, p.width - m, p.height - m
+    if x1 <= x0 or y1 <= y0:
+        return float("nan")
+    c = net.c
+    inside = (net.i < n) & (net.j < n) & (c[:, 0] > x0) & (c[:, 0] < x1)
+    inside &= (c[:, 1] > y0) & (c[:, 1] < y1)
+    d = net.a_i + net.a_j
+    return float(np.sum(net.A[inside] * d[inside]) / 2 / ((x1 - x0) * (y1 - y0)))
+
+
 def budget(eng: Engine) -> EnergyBudget:
     """The energy budget of a finished run (tension, a left-edge notch)."""
     spec = eng.spec
@@ -131,4 +158,5 @@ def budget(eng: Engine) -> EnergyBudget:
         ligament=float(lig),
         path_interfaces=int(on.sum()),
         damaged=int(damaged.sum()),
+        tiling=tiling_ratio(spec),
     )

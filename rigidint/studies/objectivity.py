@@ -19,7 +19,7 @@ from ..errors import RigidintError
 from .energy import EnergyBudget, budget
 from .seeds import parse_seeds
 
-PARTS = ("released", "on_path", "off_path", "redistribution", "tortuosity")
+PARTS = ("released", "on_path", "off_path", "redistribution", "tortuosity", "tiling")
 
 
 def halved(scene) -> dict[str, Any]:
