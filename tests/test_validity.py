@@ -268,3 +268,62 @@ def test_progress_bars_only_on_a_terminal(capsys):
     bar.update(None)
     bar.close()
     assert capsys.readouterr().err == ""
+
+
+#: QA: closure with contacts held open (closure_cycles = "open") and a high friction; at event
+#: 117 the held-open contacts close again and P_after came out 1.31 P_peak with exit 0
+STIFFENING = {
+    "interfaces.closure": True,
+    "interfaces.closure_cycles": "open",
+    "interfaces.cracked_shear": "friction",
+    "interfaces.friction": 1e3,
+    "interfaces.shear": "mohr_coulomb",
+    "interfaces.softening": "exponential",
+    "interfaces.teeth": 3,
+    "run.max_events": 130,
+}
+
+
+@pytest.mark.parametrize("engine", ["reference", "auto"])
+def test_a_contact_that_stiffens_the_specimen_is_refused(engine):
+    import rigidint
+
+    sim = rigidint.Simulation(rigidint.load_scene("paper1987", STIFFENING), engine=engine)
+    with pytest.raises(RigidintError, match=r"^interfaces.closure_cycles: event 117: P_after"):
+        sim.run()
+    assert len(sim.events) == 116
+    assert all(ev.P_after <= ev.P_peak * (1 + 1e-8) for ev in sim.events)
+
+
+def test_material_range_includes_its_edges_and_names_the_value_exactly():
+    """QA: E = 1e-3, G = 1e-7 (G/E = 1e-4, the documented edge) was refused as "G/E = 0.0001",
+    the ratio rounding to 9.999999999999999e-05; E = 1.0000001e12 was refused as "got 1e+12"."""
+    checks.check_material(1e-3, 1e-7, 1e-12)  # G/E and ft/E at their lower edges
+    checks.check_material(1e12, 1e14, 1e11)  # at the upper edges
+    with pytest.raises(RigidintError, match=r"got 1\.0000001e\+12$"):
+        checks.check_material(1.0000001e12, 1e12, 1e6)
+    with pytest.raises(RigidintError, match="^material.G: "):
+        checks.check_material(1e-3, 0.99e-7, 1e-6)
+
+
+@pytest.mark.parametrize(
+    ("sets", "line"),
+    [
+        # an OverflowError traceback (exit 1) in the shear law's energy at event 1
+        (
+            ["interfaces.shear='mohr_coulomb'", "interfaces.cohesion=1e-200"],
+            "rigidint: error: interfaces.cohesion: must be at least 1e-09 E",
+        ),
+        # refused as "solver: event 1: ... a near-mechanism", which names no parameter
+        (["specimen.thickness=1e-200"], "rigidint: error: specimen.thickness: must be at least"),
+        # "the largest disc ... does not fit in the specimen (None x 1e-300 in)"
+        (["specimen.height=1e-300"], "rigidint: error: particles: the largest disc (d = 1.6 in)"),
+    ],
+)
+def test_magnitudes_beyond_the_range_are_refused_naming_the_key(sets, line, tmp_path, capsys):
+    out = tmp_path / "out"
+    args = ["run", "paper1987", "--quiet", "--out", str(out)]
+    assert main(args + [a for s in sets for a in ("--set", s)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(line) and err.count("\n") == 1 and "None" not in err
+    assert not out.exists()
