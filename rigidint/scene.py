@@ -149,6 +149,11 @@ def gallery() -> dict[str, Path]:
 
 def scene_file(name_or_path: str | Path) -> Path:
     """A scene's file: an existing path as given, else a packaged scene by name ("paper1987")."""
+    if not isinstance(name_or_path, (str, os.PathLike)):  # was a TypeError from Path()
+        raise RigidintError(
+            "scene: expected a packaged scene's name or a TOML file's path, got "
+            f"{type(name_or_path).__name__} {name_or_path!r:.60}"
+        )
     p = Path(name_or_path)
     if not os.path.lexists(p) and p.suffix == ".toml" and p.stem in gallery():
         raise RigidintError(

@@ -327,3 +327,22 @@ def test_magnitudes_beyond_the_range_are_refused_naming_the_key(sets, line, tmp_
     err = capsys.readouterr().err
     assert err.startswith(line) and err.count("\n") == 1 and "None" not in err
     assert not out.exists()
+
+
+def test_api_misuse_is_a_rigidint_error_naming_the_argument():
+    """QA: Simulation.state(-1), state(1.5), state("3") raised a bare IndexError/TypeError,
+    engine="bogus" a bare ValueError, load_scene(None) a TypeError from pathlib."""
+    import rigidint
+
+    sim = rigidint.Simulation(rigidint.load_scene("paper1987", {"run.max_events": 3}))
+    sim.run()
+    for k in (-1, 4, 1.5, "3", True, float("nan")):
+        with pytest.raises(RigidintError, match=r"^k: ") as e:
+            sim.state(k)
+        assert isinstance(e.value, IndexError)  # still what a sequence raises
+    assert sim.state(np.int64(3)).u.shape == sim.state(3).u.shape
+    with pytest.raises(RigidintError, match=r"^engine: 'bogus' unknown \(engines: auto, "):
+        rigidint.Simulation(sim.scene, engine="bogus")
+    for bad in (None, 3, {"interfaces": {}}):
+        with pytest.raises(RigidintError, match=r"^scene: expected a packaged scene's name"):
+            rigidint.load_scene(bad)

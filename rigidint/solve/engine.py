@@ -10,6 +10,7 @@ and every event is checked (checks.py): a failed check is an error, never a sile
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -26,6 +27,12 @@ from .laws import LawParams, LawState
 from .linalg import RESIDUAL_TOL, ReferenceSolver, Solver, regularized_solve
 from .rigidity import Rigidity, split_clusters
 from .solvers import make_solver
+
+
+class EventIndexError(RigidintError, IndexError):
+    """An event index that is not an integer in 0..len(history): a RigidintError (one line on
+    the command line) that is still the IndexError a sequence raises."""
+
 
 TIE_TOL = 1e-9
 #: the specimen has separated when its secant stiffness P/w falls below this fraction of the
@@ -433,8 +440,11 @@ class Engine:
         """The specimen at event k (0: intact at the first event's w), re-solved from its masks;
         the newest state (k = len(history), after its cracks) comes from the engine's own
         solution, without a solve (``resolve=True`` re-solves it too)."""
+        if isinstance(k, bool) or not isinstance(k, numbers.Integral):
+            raise EventIndexError(f"k: an event index is an integer, got {k!r:.40}")
         if not 0 <= k <= len(self.history):
-            raise IndexError(f"event {k} not computed (0..{len(self.history)})")
+            raise EventIndexError(f"k: event {k} is not computed (0..{len(self.history)})")
+        k = int(k)
         if k == len(self.history) and k > 0 and not before and not resolve:
             return self._current_state()
         if k == 0:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.sparse import csr_matrix
 
+from ..errors import RigidintError
 from . import cholmod
 from .linalg import ReferenceSolver, Solver
 from .lowrank import LowRankSolver
@@ -31,4 +32,4 @@ def make_solver(name: str, B: csr_matrix, u0: np.ndarray) -> Solver:
         return cholmod.CholmodSolver(B, u0)
     if name in ("auto", "lowrank"):
         return LowRankSolver(B, u0)
-    raise ValueError(f"unknown engine {name!r}")
+    raise RigidintError(f"engine: {name!r} unknown (engines: {', '.join(ENGINES)})")
