@@ -308,3 +308,14 @@ def test_bench_without_matplotlib_is_one_line(tmp_path, capsys, monkeypatch):
         "'rigidint[report]'\n"
     )
     assert not (tmp_path / "b").exists()
+
+
+def test_a_lone_particle_with_a_nan_radius_is_named_as_such(tmp_path):
+    """QA: one row "1,1,nan" was refused as "holds fewer than 2 particles"."""
+    from rigidint.errors import RigidintError
+    from rigidint.io.particles import read_particles
+
+    f = tmp_path / "nan.csv"
+    f.write_text("x,y,r\n1,1,nan\n")
+    with pytest.raises(RigidintError, match=r"line 2: x, y, r must be finite$"):
+        read_particles(f, 16.0, 16.0)

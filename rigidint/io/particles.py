@@ -41,11 +41,11 @@ def read_particles(
             raise RigidintError(
                 f"particles.file: {path} line {k + 2}: x, y, r must be numbers, got {row}"
             ) from None
-    if len(data) < 2:
-        raise RigidintError(f"particles.file: {path} holds fewer than 2 particles")
     if not np.all(np.isfinite(data)):
         k = int(np.flatnonzero(~np.all(np.isfinite(data), axis=1))[0])
         raise RigidintError(f"particles.file: {path} line {k + 2}: x, y, r must be finite")
+    if len(data) < 2:
+        raise RigidintError(f"particles.file: {path} holds fewer than 2 particles")
     x, r = data[:, :2], data[:, 2]
     if np.any(r <= 0):
         k = int(np.argmax(r <= 0))
