@@ -295,18 +295,52 @@ def test_each_interfaces_released_energy_sums_to_W_f():
 
 
 def test_a_cycling_contact_set_is_an_error_unless_held_open():
-    """compression_platens' contact set first cycles at event 171: by default
-    (closure_cycles = "error") that is an error naming the event and the interfaces; the scene
-    itself sets "open" and runs on, holding the flipping interfaces open for the event."""
-    err = rigidint.load_scene(
-        "compression_platens", {"interfaces.closure_cycles": "error", "run.max_events": 200}
-    )
-    sim = rigidint.Simulation(err)
-    with pytest.raises(RigidintError, match=r"event 171: the contact set cycles \(1 flipping"):
-        sim.run()
-    assert len(sim.events) == 170
-    assert rigidint.load_scene("compression")["interfaces"]["closure_cycles"] == "error"
-    sim = rigidint.Simulation(rigidint.load_scene("compression_platens", {"run.max_events": 200}))
-    assert len(sim.run()) == 200 and sim.engine.law.cycles > 0
-    ok = rigidint.Simulation(rigidint.load_scene("compression", {"run.max_events": 200}))
-    assert len(ok.run()) == 200 and ok.engine.law.cycles == 0  # never cycles: exact
+    """A contact set that cycles (paper1987, closure, Mohr-Coulomb, friction, 3 exponential teeth:
+    at event 113) is an error naming the event and the interfaces, the same in every engine; held
+    open it runs on, the same in every engine. An opening at round-off is zero: the packaged
+    compression scenes never cycle (compression_platens "cycled" in 285 of its 473 events on
+    v_n = -1e-16 against 0.0, and the engines parted at event 171)."""
+    coarse = {
+        "interfaces.closure": True,
+        "interfaces.shear": "mohr_coulomb",
+        "interfaces.cracked_shear": "friction",
+        "interfaces.friction": 1.0,
+        "interfaces.softening": "exponential",
+        "interfaces.teeth": 3,
+        "run.max_events": 200,
+    }
+    held = {}
+    for eng in ENGINES:
+        sim = rigidint.Simulation(rigidint.load_scene("paper1987", coarse), engine=eng)
+        with pytest.raises(RigidintError, match=r"event 113: the contact set cycles \(2 flipping"):
+            sim.run()
+        assert len(sim.events) == 112, eng
+        opened = {**coarse, "interfaces.closure_cycles": "open"}
+        sim = rigidint.Simulation(rigidint.load_scene("paper1987", opened), engine=eng)
+        held[eng] = sim.run()
+        assert sim.engine.law.cycles > 0
+    ref = held["reference"]
+    for eng in ENGINES[1:]:
+        assert [e.cracked for e in held[eng]] == [e.cracked for e in ref], eng
+        for a, b in zip(ref, held[eng], strict=True):
+            assert b.P_after == pytest.approx(a.P_after, rel=1e-9, abs=1e-9 * a.P_peak)
+    for name in ("compression", "compression_platens"):
+        sc = rigidint.load_scene(name, {"run.max_events": 200})
+        assert sc["interfaces"]["closure_cycles"] == "error"
+        ok = rigidint.Simulation(sc)
+        assert len(ok.run()) == 200 and ok.engine.law.cycles == 0  # never cycles: exact
+
+
+def test_compression_platens_every_engine_equals_the_reference_to_the_end():
+    """QA: with the contact decided by round-off, lowrank left the reference at event 171 and
+    cholmod at event 270 (P_after 1114.50 against 1114.83 lbf), and only the reference ended in
+    a refusal (event 453). Now all 473 events agree."""
+    sc = rigidint.load_scene("compression_platens")
+    runs = {eng: rigidint.Simulation(sc, engine=eng).run() for eng in ENGINES}
+    ref = runs["reference"]
+    assert len(ref) > 400
+    for eng in ENGINES[1:]:
+        assert [e.cracked for e in runs[eng]] == [e.cracked for e in ref], eng
+        for a, b in zip(ref, runs[eng], strict=True):
+            assert b.P_after == pytest.approx(a.P_after, rel=1e-9, abs=1e-9 * a.P_peak)
+            assert b.w == pytest.approx(a.w, rel=1e-9) and b.W_f == pytest.approx(a.W_f, rel=1e-9)

@@ -33,10 +33,12 @@ interface in contact transmits ``|Q_t| <= mu (-Q_n)`` through a secant shear sti
 contact iteration lowers until the bound holds; it needs closure).
 
 **Closure** (``closure = true``): a damaged or failed interface whose normal opening is negative is
-in contact and carries compression with the full k_n. The contact set is iterated each event (a
-solve per change) until it is consistent; the iteration is capped (an error). A set that comes
-back within an event (cycles) is an error (``closure_cycles = "error"``, the default), or, with
-``closure_cycles = "open"``, the interfaces that flip are held open for the rest of that event.
+in contact and carries compression with the full k_n (an opening within 1e-9 of the largest is
+zero: that interface keeps its state, so round-off never decides). The contact set is iterated
+each event (a solve per change) until it is consistent; the iteration is capped (an error). A
+set that comes back within an event (cycles) is an error (``closure_cycles = "error"``, the
+default), or, with ``closure_cycles = "open"``, the interfaces that flip are held open for the
+rest of that event.
 """
 
 from __future__ import annotations
@@ -60,6 +62,9 @@ MAX_CONTACT_ITERATIONS = 100
 SLIP_ROUNDS = 6
 #: a failed interface in contact slips when |Q_t| exceeds mu (-Q_n) by this relative margin
 FRICTION_TOL = 1e-6
+#: a normal opening (a force) is zero within this fraction of the largest opening of the
+#: candidates (the largest force): round-off must not decide contact or slip
+CONTACT_TOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -287,7 +292,12 @@ class LawState:
             changed: list[np.ndarray] = []
             if p.closure and len(cand):
                 vn = engine.openings(u, cand)
-                want = (vn < 0) & ~frozen[cand]
+                # an opening within CONTACT_TOL of the largest is zero: it keeps its state
+                # (either is consistent), so that round-off does not decide (an interface that
+                # slips to vn = -1e-16 in one engine and 0.0 in another flipped only there)
+                tol = CONTACT_TOL * float(np.max(np.abs(vn), initial=0.0))
+                now = self.contact[cand]
+                want = np.where(now, vn <= tol, vn < -tol) & ~frozen[cand]
                 flip = cand[want != self.contact[cand]]
                 if len(flip):
                     key = self.contact.tobytes()
@@ -314,7 +324,10 @@ class LawState:
             if p.cracked_shear == "friction" and len(cand):
                 fc = cand[self.failed[cand] & self.contact[cand]]
                 bound = p.friction * np.maximum(-Qn[fc], 0.0)
-                over = np.abs(Qt[fc]) > bound * (1 + FRICTION_TOL)
+                # a force within CONTACT_TOL of the largest is zero (an interface in contact at
+                # vn = 0 carries round-off, 1e-15 of the largest force, that differs by engine)
+                zero = CONTACT_TOL * max(np.max(np.abs(Qn)), np.max(np.abs(Qt)))
+                over = np.abs(Qt[fc]) > bound * (1 + FRICTION_TOL) + zero
                 es = fc[over]
                 if len(es):
                     # secant update; an interface over its bound again (its force direction set
