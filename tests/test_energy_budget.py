@@ -24,9 +24,9 @@ def test_budget_parts_add_up_and_the_path_separates(softening):
     assert b.on_path + b.off_path == pytest.approx(b.teeth, rel=1e-12)
     assert 0 < b.on_path < b.teeth and b.redistribution > 0  # a jump releases more than W_f
     e = energy.tooth_energy(eng)
-    path = energy.crack_path(spec, e, eng.cracked | eng.gone)
+    path = energy.crack_path(spec, e, energy.broken(eng))
     # the path alone separates the specimen, up to a few hinges (intact, carrying nothing)
-    intact_on_path = int((path & ~(eng.cracked | eng.gone)).sum())
+    intact_on_path = int((path & ~energy.broken(eng)).sum())
     assert fpz.cracks_to_separate(spec, path, np.zeros(spec.m, bool)) == 0
     assert intact_on_path <= energy.MAX_INTACT
     # minimal: giving back any one broken path interface with energy reconnects top and bottom

@@ -157,18 +157,19 @@ PINS = {
         stop="stop_load_ratio",
     ),
     # re-pinned (issue 14): 80 teeth (was 40: the sequentially linear jumps' share halves),
-    # narrow gaps, bonded grips, G_F = 0.02 (the energy check, docs/mechanics.md 5a)
+    # narrow gaps, bonded grips, G_F = 0.02, grips that hold u_x = 0 (the energy check,
+    # docs/mechanics.md 5a); at separation the discs and grip points all leave (no load path)
     "tension_softening": dict(
         generated=253,
         kept=252,
         interfaces=602,
         cut_by_notch=5,
-        events=1846,
-        cracked=21,
-        left=1,
-        P_peak=1146.51168829492,
-        w_peak=5.7547851061268235e-05,
-        W_f=0.13415271950157934,
+        events=1709,
+        cracked=19,
+        left=276,
+        P_peak=1146.3599661217443,
+        w_peak=5.475100174821859e-05,
+        W_f=0.10838448216330838,
         stop="separated",
     ),
     "three_point_bending": dict(

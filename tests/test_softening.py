@@ -23,7 +23,7 @@ def released_per_GF(G_F: float, seed: int = 0) -> float:
 
 def test_released_energy_follows_G_F_over_two_decades():
     """G_F from 0.002 to 0.2 lbf/in (100 x): the energy to separation follows it within a
-    factor 2 (measured 1.11 and 1.07 G_F per ligament area at seed 0, 80 teeth)."""
+    factor 2 (measured 0.93 and 0.96 G_F per ligament area at seed 0, 80 teeth, clamped grips)."""
     lo, hi = released_per_GF(0.002), released_per_GF(0.2)
     assert 0.8 < lo < 2.0 and 0.8 < hi < 2.0
     assert 0.5 < hi / lo < 2.0
@@ -31,15 +31,17 @@ def test_released_energy_follows_G_F_over_two_decades():
 
 @pytest.mark.slow
 def test_energy_is_objective_on_halving_the_particles_and_the_brittle_one_is_not():
-    """tension_softening, seeds 0-9 (docs/mechanics.md 5a): halving the particles changes the
-    released energy by less than 15 % (measured +2 %, 80 teeth); the brittle model's falls
-    (-46 %)."""
-    seeds = list(range(10))
-    soft = objectivity.study("tension_softening", seeds, {})
+    """tension_softening, seeds 0-39 (docs/mechanics.md 5a): the released energy per ligament area
+    is G_F within 20 % as is and halved (measured 1.11 and 1.17), halving the particles changes it
+    by less than 15 % (measured +5 %; ten seeds cannot tell: their standard error of the change is
+    about 10 %); the brittle model's falls (-46 %, seeds 0-9)."""
+    soft = objectivity.study("tension_softening", list(range(40)), {})
     a, h = (soft[k]["released"].mean() for k in ("as is", "halved"))
     assert abs(h / a - 1) < 0.15
-    assert 0.8 < a < 1.6 and 0.8 < h < 1.6  # measured 1.19 and 1.21 G_F per ligament area
-    brittle = objectivity.study("tension_softening", seeds, {"interfaces.softening": "brittle"})
+    assert 0.8 < a < 1.2 and 0.8 < h < 1.2
+    brittle = objectivity.study(
+        "tension_softening", list(range(10)), {"interfaces.softening": "brittle"}
+    )
     a, h = (brittle[k]["released"].mean() for k in ("as is", "halved"))
     assert h / a - 1 < -0.3
 

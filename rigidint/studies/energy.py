@@ -141,12 +141,23 @@ def tiling_ratio(spec: Specimen, margin: float | None = None) -> float:
     return float(np.sum(net.A[inside] * d[inside]) / 2 / ((x1 - x0) * (y1 - y0)))
 
 
+def broken(eng: Engine) -> np.ndarray:
+    """(m,) bool: the interfaces a crack path may cut: failed, or gone with a particle that left
+    before the last event. The particles that leave at the last event go because the specimen
+    separated (with grips that hold u_x, all of them: no load path is left); their interfaces did
+    not break, and as broken ones of no energy they would make a cut of zero cost."""
+    spec = eng.spec
+    last = np.asarray(eng.history[-1].left if eng.history else (), np.int64)
+    at_end = np.isin(spec.i, last) | np.isin(spec.j, last)
+    return eng.cracked | (eng.gone & ~at_end)
+
+
 def budget(eng: Engine) -> EnergyBudget:
     """The energy budget of a finished run (tension, a left-edge notch)."""
     spec = eng.spec
     e = tooth_energy(eng)
     damaged = e > 0
-    on = crack_path(spec, e, eng.cracked | eng.gone)
+    on = crack_path(spec, e, broken(eng))
     area = spec.network.A[spec.network_id] * spec.thickness
     lig = (spec.packing.width - spec.notch.depth) * spec.thickness
     released = eng.history[-1].energy_released if eng.history else 0.0
