@@ -34,7 +34,7 @@ def test_energy_is_objective_on_halving_the_particles_and_the_brittle_one_is_not
     """tension_softening, seeds 0-39 (docs/mechanics.md 5a): the released energy per ligament area
     is G_F within 20 % as is and halved (measured 1.11 and 1.17), halving the particles changes it
     by less than 15 % (measured +5 %; ten seeds cannot tell: their standard error of the change is
-    about 10 %); the brittle model's falls (-46 %, seeds 0-9)."""
+    about 10 %); the brittle model's falls (-54 %, seeds 0-9)."""
     soft = objectivity.study("tension_softening", list(range(40)), {})
     a, h = (soft[k]["released"].mean() for k in ("as is", "halved"))
     assert abs(h / a - 1) < 0.15
