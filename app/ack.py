@@ -31,6 +31,8 @@ IN_FLIGHT = 2
 FLOW_INTERFACES = 8000
 FRAME_ATTR = "data-rigidint-frame"
 HOLD_MS = 150  # no acknowledgement this soon after the user touched the page (see _JS)
+THROTTLE_MS = 50  # viser's page sends at most one GUI message per this, holding the rest
+GAP_MS = THROTTLE_MS + 15  # between two acknowledgements, at least (see _JS)
 
 _JS = """(() => {
 if (window.__rigidintAck) return; window.__rigidintAck = true;
@@ -58,17 +60,24 @@ for (const t of ['pointerdown', 'pointerup', 'click', 'keydown', 'keyup', 'input
   document.addEventListener(t, (e) => { if (e.target !== box) touched = performance.now(); }, true);
 document.addEventListener('pointermove',
   (e) => { if (e.buttons) touched = performance.now(); }, true);
+// The throttle sends a message at once only when its own timer (THROTTLE_MS after the last
+// send) has run; else it holds the message until that timer runs, which on a page busy drawing
+// is one canvas frame later. So an acknowledgement also waits until GAP_MS after the last one:
+// by then the throttle's timer is due first and runs first, and this one goes out at once.
+let sent = -1e9;
 const send = (id) => {
-  const wait = touched + %(hold)d - performance.now();
+  const now = performance.now();
+  const wait = Math.max(touched + %(hold)d, sent + %(gap)d) - now;
   if (wait > 0) { setTimeout(() => { if (id === last) send(id); }, wait); return; }
   const input = find(); if (!input) return;
   const set = Object.getOwnPropertyDescriptor(Object.getPrototypeOf(input), 'value').set;
+  sent = now;
   set.call(input, id); input.dispatchEvent(new Event('input', {bubbles: true}));
 };
 new MutationObserver(() => {
   const s = document.querySelector('[%(attr)s]'); if (!s) return;
   const id = s.getAttribute('%(attr)s'); if (id === last) return; last = id;
-  requestAnimationFrame(() => setTimeout(() => { if (id === last) send(id); }, 0));
+  setTimeout(() => { if (id === last) send(id); }, 0);
 }).observe(document.body, {childList: true, subtree: true});
 find();
 })()"""
@@ -76,7 +85,7 @@ find();
 
 def ack_script_html() -> str:
     """An invisible element whose error handler installs the page's acknowledging script."""
-    js = _JS % {"label": ACK_LABEL, "attr": FRAME_ATTR, "hold": HOLD_MS}
+    js = _JS % {"label": ACK_LABEL, "attr": FRAME_ATTR, "hold": HOLD_MS, "gap": GAP_MS}
     return (
         '<img src="data:image/gif;base64,invalid" style="display:none" '
         f'onerror="{html.escape(js, quote=True)}">'

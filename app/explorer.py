@@ -26,6 +26,7 @@ from rigidint.model.pipeline import Pipeline
 from rigidint.scene import Scene, gallery, load_scene
 
 from .guard import Guard
+from .layers import shared_cells
 from .session import Session
 from .viewer import Viewer
 
@@ -217,7 +218,7 @@ def build_app(
     """
     scene = scene or open_scene(scene_path)
     pipeline = Pipeline()
-    pipeline.specimen(scene)
+    shared_cells(pipeline.specimen(scene))  # (the first browser does not wait for them)
     server.scene.set_up_direction("+y")
     server.scene.world_axes.visible = False
     server.scene.configure_environment_map(hdri=None)

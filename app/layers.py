@@ -6,6 +6,7 @@ Nothing here knows about viser: the view (``app.view``) sends these arrays, the 
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -118,6 +119,28 @@ def build_cells(spec: Specimen) -> Cells:
     )
 
 
+CELL_CACHE = 8  # specimens (packing, beta) whose cells are kept, shared by every session
+_cells: dict[tuple[int, float], tuple[object, Cells]] = {}
+_cells_lock = threading.Lock()
+
+
+def shared_cells(spec: Specimen) -> Cells:
+    """``build_cells(spec)``, built once per process for every session that shows this
+    specimen's packing and beta (fuller_large: 1.2 s at load 3, which a new browser no longer
+    waits for; the explorer builds its scene's cells before any browser comes)."""
+    key = (id(spec.packing), spec.network.beta)
+    with _cells_lock:
+        hit = _cells.get(key)
+    if hit is not None and hit[0] is spec.packing:
+        return hit[1]
+    cells = build_cells(spec)
+    with _cells_lock:
+        while len(_cells) >= CELL_CACHE:
+            del _cells[next(iter(_cells))]  # the oldest
+        _cells[key] = (spec.packing, cells)  # (the packing kept: its id is not reused)
+    return cells
+
+
 def cell_classes(spec: Specimen, active: np.ndarray) -> np.ndarray:
     """(N,) str: "particle", "edge_particle" or "left" for each particle."""
     cls = np.full(spec.packing.n, "particle", dtype=object)
@@ -179,11 +202,22 @@ class Lines:
 
 
 def crack_segments(spec: Specimen, ids: np.ndarray) -> np.ndarray:
-    """(len(ids) * (CRACK_POINTS - 1), 2, 2): the wavy crack symbol of each interface."""
-    return polyline_segments(crack_lines(spec, np.asarray(ids, np.int64), points=CRACK_POINTS))
+    """(len(ids) * (crack_points(spec) - 1), 2, 2): the wavy crack symbol of each interface."""
+    pts = crack_points(spec)
+    return polyline_segments(crack_lines(spec, np.asarray(ids, np.int64), points=pts))
 
 
 CRACK_POINTS = 9  # points of each wavy crack polyline (1.5 waves)
+#: a large specimen's cracks are a few screen pixels long when it fits the window: 5 points
+#: (4 segments) draw the same 1.5 waves there as 9, and a software-rendered browser spends its
+#: frame on line segments (fuller_large at event 600: 4,800 crack segments cost 90 ms of a
+#: 210 ms canvas frame, docs/explorer.md "Smoothness")
+CRACK_POINTS_LARGE = 5
+LARGE_INTERFACES = 8000  # a specimen with more interfaces than this is large
+
+
+def crack_points(spec: Specimen) -> int:
+    return CRACK_POINTS if spec.m <= LARGE_INTERFACES else CRACK_POINTS_LARGE
 
 
 def build_lines(spec: Specimen, state: State) -> Lines:

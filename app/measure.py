@@ -42,6 +42,18 @@ WATCH = """() => {
   const frame = () => { const f = box.querySelector('[data-rigidint-frame]');
                         return f ? f.getAttribute('data-rigidint-frame') : null; };
   window.__times = []; window.__texts = []; window.__t0 = null; window.__t2 = null;
+  // Pause: the page's own time stamps of the click on Pause and of the status saying "paused"
+  // after it, plus two animation frames (Playwright's click waits for the button to be stable
+  // over animation frames first: on a page drawing 3 frames a second that took 2-3 s)
+  window.__clicked = null; window.__paused = null;
+  if (!window.__clickWatch) {
+    window.__clickWatch = true;
+    document.addEventListener('click', (e) => {
+      const b = e.target.closest && e.target.closest('button');
+      if (b && b.innerText.trim() === 'Pause' && window.__clicked === null)
+        window.__clicked = performance.now();
+    }, true);
+  }
   let last = box.innerText, lastFrame = frame();
   if (window.__obs) window.__obs.disconnect();
   window.__obs = new MutationObserver(() => {
@@ -57,6 +69,9 @@ WATCH = """() => {
     if (text === last) return;  // updates shown: distinct status texts
     last = text;
     window.__times.push(t); window.__texts.push(last);
+    if (window.__clicked !== null && window.__paused === null && /paused/.test(text))
+      requestAnimationFrame(() => requestAnimationFrame(() => {
+        window.__paused = performance.now(); }));
   });
   window.__obs.observe(box, {childList: true, subtree: true, characterData: true});
 }"""
@@ -177,6 +192,15 @@ def measure_sessions(n: int) -> None:
         server.stop()
 
 
+def _viewer(app):
+    """The (only) browser's viewer, once the app has recorded it (its panel shows a moment
+    before)."""
+    end = time.monotonic() + 60
+    while not app.viewers and time.monotonic() < end:
+        time.sleep(0.05)
+    return next(iter(app.viewers.values()))
+
+
 def _status_box(page):
     return page.locator("p").filter(has_text=re.compile(r"Event \d+ of \d+")).first
 
@@ -199,7 +223,7 @@ def measure_browser(changes: int) -> None:
         with sync_playwright() as pw, tempfile.TemporaryDirectory() as tmp:
             ctx, page, _ = _page(pw, tmp, f"http://127.0.0.1:{server.get_port()}")
             page.wait_for_timeout(1500)
-            v = next(iter(app.viewers.values()))
+            v = _viewer(app)
             s = v.session
             # updates shown while running at the default speed
             page.evaluate(WATCH)
@@ -267,7 +291,7 @@ def measure_large(scene: str) -> None:
                     e => /Event 0 of/.test(e.innerText))""",
                 timeout=120000,
             )
-            v = next(iter(app.viewers.values()))
+            v = _viewer(app)
             v.session.wait_idle(60)
             # the first picture: the canvas shows cell colors
             first = None
@@ -280,30 +304,52 @@ def measure_large(scene: str) -> None:
             print(f"  first picture {first:.1f} s after the page was asked for")
             page.evaluate(WATCH)
             v.session.set_speed(0)
+            acks: list[tuple[float, int]] = []  # (time, frame) of the page's acknowledgements
+            on_ack = v.on_ack
+
+            def record(k: int) -> None:
+                acks.append((time.perf_counter(), k))
+                on_ack(k)
+
+            v.on_ack = record  # type: ignore[method-assign]
             page.get_by_role("button", name="Run", exact=True).click()
-            page.wait_for_timeout(10000)
+            time.sleep(10)
             page.evaluate("() => { window.__t0 = performance.now(); }")
             tp = page.evaluate("() => window.__t0")
+            t_click = time.perf_counter()
             page.get_by_role("button", name="Pause", exact=True).click()
-            page.wait_for_function(
-                """() => [...document.querySelectorAll('p')].some(
-                    e => /paused/.test(e.innerText))""",
-                timeout=60000,
-                polling="raf",
-            )
-            t_pause = page.evaluate("() => performance.now()")
+            # Pause on screen, from the page's own records, not from polling it (a page busy
+            # drawing answers a poll late): the status' change (the observer's time stamp) and
+            # the server's receipt of the page's acknowledgement of the paused frame
+            paused_frame = None
+            end = time.perf_counter() + 60
+            while time.perf_counter() < end:
+                if paused_frame is None and not v.session.info()["running"]:
+                    v.session.wait_idle(30)
+                    paused_frame = v.sent_frames  # the last frame sent: the paused one
+                if paused_frame is not None and v.acked >= paused_frame:
+                    break
+                time.sleep(0.01)
+            t_ack = next((t for t, k in acks if paused_frame and k >= paused_frame), None)
+            page.wait_for_function("() => window.__paused !== null", timeout=60000)
+            t_clicked, t_pause = page.evaluate("() => [window.__clicked, window.__paused]")
             times = page.evaluate("() => window.__times")
             run = [t for t in times if t < tp]
             rate = (len(run) - 1) / ((run[-1] - run[0]) / 1000) if len(run) > 2 else float("nan")
             print(f"  running: {rate:.1f} distinct updates shown per second")
-            print(f"  Pause -> 'paused' on screen: {(t_pause - tp) / 1000:.2f} s")
+            print(
+                f"  Pause clicked -> 'paused' on screen (status + 2 animation frames): "
+                f"{(t_pause - t_clicked) / 1000:.2f} s (the page's time stamps)"
+            )
+            if t_ack is not None:  # (includes Playwright's waits for a stable button)
+                print(f"  (Playwright's click issued -> the page's ack: {t_ack - t_click:.2f} s)")
             ctx.close()
     finally:
         app.close()
         server.stop()
 
 
-def measure_render(scene: str | None) -> None:
+def measure_render(scene: str | None, event: int = 20) -> None:
     """Where the browser's time goes: canvas frames per second while a tiny node toggles 20
     times a second (each toggle asks viser for a frame), with the explorer's layers shown or
     hidden. The page shows at most this many updates per second."""
@@ -317,9 +363,9 @@ def measure_render(scene: str | None) -> None:
     try:
         with sync_playwright() as pw, tempfile.TemporaryDirectory() as tmp:
             ctx, page, _ = _page(pw, tmp, f"http://127.0.0.1:{server.get_port()}", 120000)
-            v = next(iter(app.viewers.values()))
-            v.session.step(20)
-            v.session.wait_idle(60)
+            v = _viewer(app)
+            v.session.step(event)
+            v.session.wait_idle(120)
             page.wait_for_timeout(2000)
             view = v.view
             layers = {
@@ -331,8 +377,8 @@ def measure_render(scene: str | None) -> None:
             shown = {id(h): h.visible for hs in layers.values() for h in hs}
             frame = v.session.last_frame
             cells = len(frame.cells.faces) if frame is not None else 0
-            print(f"{scene or 'default scene'} at event 20 ({cells} cell mesh triangles)")
-            for config in ("all", "no cells", "no bands", "only cells", "nothing"):
+            print(f"{scene or 'default scene'} at event {event} ({cells} cell mesh triangles)")
+            for config in ("all", "no cells", "no bands", "no cracks", "only cells", "nothing"):
                 for name, hs in layers.items():
                     on = (
                         config == "all"
@@ -391,13 +437,14 @@ def main(argv: list[str] | None = None) -> int:
     lg.add_argument("scene", nargs="?", default="fuller_large")
     r = sub.add_parser("render", help="canvas frames per second, layers shown or hidden")
     r.add_argument("scene", nargs="?", default=None)
+    r.add_argument("--event", type=int, default=20, help="the event shown (default 20)")
     args = ap.parse_args(argv)
     if args.what == "sessions":
         measure_sessions(args.n)
     elif args.what == "browser":
         measure_browser(args.changes)
     elif args.what == "render":
-        measure_render(args.scene)
+        measure_render(args.scene, args.event)
     else:
         measure_large(args.scene)
     return 0

@@ -29,9 +29,8 @@ from rigidint.scene import Scene
 from rigidint.solve.engine import State
 from rigidint.solve.events import Event
 
-from .layers import Cells, Lines, build_cells, build_lines, cell_classes
+from .layers import Cells, Lines, build_lines, cell_classes, shared_cells
 
-CELL_CACHE = 8  # (packing, beta) pairs whose cells are kept
 GHOSTS = 3  # previous runs whose curves stay on the plots
 MAX_SPEED = 200.0  # events/s the speed control allows (0 = as fast as the solver goes)
 
@@ -128,8 +127,8 @@ class Session:
         self.pipeline = Pipeline()
         self._sim: Simulation | None = None
         self._ghosts: list[Ghost] = []
-        self._cells: dict[tuple[int, float], tuple[object, Cells]] = {}
         self._generation = 0
+        self._last_state: tuple[Simulation, int, State] | None = None
         self._thread = threading.Thread(target=self._loop, name="rigidint-session", daemon=True)
 
     def start(self) -> Session:
@@ -455,12 +454,7 @@ class Session:
         return ev is not None
 
     def cells_of(self, spec: Specimen) -> Cells:
-        key = (id(spec.packing), spec.network.beta)
-        if key not in self._cells:
-            if len(self._cells) >= CELL_CACHE:
-                del self._cells[next(iter(self._cells))]  # the oldest
-            self._cells[key] = (spec.packing, build_cells(spec))
-        return self._cells[key][1]
+        return shared_cells(spec)  # (built once for every session: layers.shared_cells)
 
     def _draw(self, sim: Simulation) -> None:
         spec = sim.specimen
@@ -473,7 +467,11 @@ class Session:
                 self._shown = shown
             viewers = list(self._viewers)
             running = self._running
-        state = sim.state(shown)
+        last = self._last_state
+        # an event's state never changes: a redraw of it (a browser joining, Pause, units) reuses
+        # it (a past event is re-solved: 0.3-1 s for a 24k-interface specimen)
+        state = last[2] if last and last[0] is sim and last[1] == shown else sim.state(shown)
+        self._last_state = (sim, shown, state)
         frame = Frame(
             generation=self._generation,
             scene=sim.scene,
