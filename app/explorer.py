@@ -222,6 +222,9 @@ def build_app(
     server.scene.set_up_direction("+y")
     server.scene.world_axes.visible = False
     server.scene.configure_environment_map(hdri=None)
+    # nothing drawn is lit (unlit cells, lines): without the default lights a software-rendered
+    # canvas skips their three shadow passes (an empty frame 49 -> 60 /s, docs/explorer.md)
+    server.scene.configure_default_lights(enabled=False, cast_shadow=False)
     return App(
         server,
         scene,

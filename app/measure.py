@@ -349,7 +349,7 @@ def measure_large(scene: str) -> None:
         server.stop()
 
 
-def measure_render(scene: str | None, event: int = 20) -> None:
+def measure_render(scene: str | None, event: int = 20, lights: bool = True) -> None:
     """Where the browser's time goes: canvas frames per second while a tiny node toggles 20
     times a second (each toggle asks viser for a frame), with the explorer's layers shown or
     hidden. The page shows at most this many updates per second."""
@@ -357,6 +357,8 @@ def measure_render(scene: str | None, event: int = 20) -> None:
 
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     app = build_app(server, scene) if scene else build_app(server)
+    if not lights:  # (nothing the explorer draws is lit: its cells are unlit, its lines too)
+        server.scene.configure_default_lights(enabled=False, cast_shadow=False)
     tick = server.scene.add_line_segments(
         "/measure/tick", np.zeros((1, 2, 3), np.float32), (255, 255, 255), thickness=1.0
     )
@@ -377,7 +379,10 @@ def measure_render(scene: str | None, event: int = 20) -> None:
             shown = {id(h): h.visible for hs in layers.values() for h in hs}
             frame = v.session.last_frame
             cells = len(frame.cells.faces) if frame is not None else 0
-            print(f"{scene or 'default scene'} at event {event} ({cells} cell mesh triangles)")
+            print(
+                f"{scene or 'default scene'} at event {event} ({cells} cell mesh triangles)"
+                + ("" if lights else ", viser's default lights off")
+            )
             for config in ("all", "no cells", "no bands", "no cracks", "only cells", "nothing"):
                 for name, hs in layers.items():
                     on = (
@@ -438,13 +443,14 @@ def main(argv: list[str] | None = None) -> int:
     r = sub.add_parser("render", help="canvas frames per second, layers shown or hidden")
     r.add_argument("scene", nargs="?", default=None)
     r.add_argument("--event", type=int, default=20, help="the event shown (default 20)")
+    r.add_argument("--no-lights", action="store_true", help="viser's default lights off")
     args = ap.parse_args(argv)
     if args.what == "sessions":
         measure_sessions(args.n)
     elif args.what == "browser":
         measure_browser(args.changes)
     elif args.what == "render":
-        measure_render(args.scene, args.event)
+        measure_render(args.scene, args.event, not args.no_lights)
     else:
         measure_large(args.scene)
     return 0
