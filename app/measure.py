@@ -313,7 +313,10 @@ def measure_large(scene: str) -> None:
 
             v.on_ack = record  # type: ignore[method-assign]
             page.get_by_role("button", name="Run", exact=True).click()
-            time.sleep(10)
+            time.sleep(4)  # (at full speed fuller_large runs to its end in 6-20 s here)
+            if v.session.info()["finished"]:
+                print("  the run ended before Pause: measure a longer scene")
+                return
             page.evaluate("() => { window.__t0 = performance.now(); }")
             tp = page.evaluate("() => window.__t0")
             t_click = time.perf_counter()
@@ -331,7 +334,11 @@ def measure_large(scene: str) -> None:
                     break
                 time.sleep(0.01)
             t_ack = next((t for t, k in acks if paused_frame and k >= paused_frame), None)
-            page.wait_for_function("() => window.__paused !== null", timeout=60000)
+            try:
+                page.wait_for_function("() => window.__paused !== null", timeout=60000)
+            except Exception:
+                print(f"  'paused' not on screen within 60 s ({v.session.info()['stop_reason']})")
+                return
             t_clicked, t_pause = page.evaluate("() => [window.__clicked, window.__paused]")
             times = page.evaluate("() => window.__times")
             run = [t for t in times if t < tp]

@@ -657,3 +657,40 @@ def test_the_cell_mesh_keeps_the_corners_and_a_large_specimen_is_one_picture():
         col, row = np.floor(x[p] * s).astype(int)
         assert tuple(img[row, col]) == COLORS[classes[p]], p
     assert {"particle", "edge_particle", "left"} <= set(classes[spec.kept])
+
+
+def test_sessions_share_cells_and_a_redraw_of_an_event_reuses_its_state(monkeypatch):
+    """Every session of a scene draws the same Cells object, built once (before any browser);
+    a redraw of the shown event (a browser joining, Pause, units) does not re-solve it, and the
+    state it draws is still the engine's at that event."""
+    from rigidint_app import session as session_mod
+    from rigidint_app.layers import shared_cells
+
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    a = build_app(server)  # private sessions: one per viewer
+    try:
+        v1, v2 = a.attach(server), a.attach(server)
+        assert v1.session is not v2.session
+        s1, s2 = v1.session, v2.session
+        assert s1.wait_idle(20) and s2.wait_idle(20)
+        assert s1.last_frame.cells is s2.last_frame.cells is shared_cells(s1.last_frame.spec)
+        s1.step(3)
+        s1.step_back(2)  # event 1: a past event, re-solved from its masks
+        assert s1.wait_idle(20) and s1.last_frame.shown == 1
+        solves = []
+        sim = s1.simulation
+        real = sim.state
+        monkeypatch.setattr(sim, "state", lambda k=None, before=False: solves.append(k) or real(k))
+        frames = s1.frames
+        s1.redraw()
+        assert s1.wait_idle(20) and s1.frames > frames and solves == []
+        _, ref = reference(SCENE, 3, 1)
+        f = s1.last_frame
+        assert f.shown == 1 and np.allclose(f.state.Qn, ref.Qn, rtol=1e-9, atol=1e-9)
+        assert np.array_equal(f.state.cracked, ref.cracked)
+        s1.step_back()  # another event: solved
+        assert s1.wait_idle(20) and s1.last_frame.shown == 0 and solves == [0]
+        assert session_mod.Session.cells_of(s1, f.spec) is f.cells
+    finally:
+        a.close()
+        server.stop()
