@@ -60,10 +60,12 @@ for (const t of ['pointerdown', 'pointerup', 'click', 'keydown', 'keyup', 'input
   document.addEventListener(t, (e) => { if (e.target !== box) touched = performance.now(); }, true);
 document.addEventListener('pointermove',
   (e) => { if (e.buttons) touched = performance.now(); }, true);
-// The throttle sends a message at once only when its own timer (THROTTLE_MS after the last
+// The throttle sends a message at once only when its own timer (THROTTLE_MS after its last
 // send) has run; else it holds the message until that timer runs, which on a page busy drawing
-// is one canvas frame later. So an acknowledgement also waits until GAP_MS after the last one:
-// by then the throttle's timer is due first and runs first, and this one goes out at once.
+// is one canvas frame later, and its late send starts the next window just when the next
+// acknowledgement comes: every acknowledgement went out a frame late. So an acknowledgement is
+// typed GAP_MS after its frame's status came (and after the previous one): the throttle's
+// timer, set no later than that, falls due first and runs first, and this one goes out at once.
 let sent = -1e9;
 const send = (id) => {
   const now = performance.now();
@@ -77,7 +79,7 @@ const send = (id) => {
 new MutationObserver(() => {
   const s = document.querySelector('[%(attr)s]'); if (!s) return;
   const id = s.getAttribute('%(attr)s'); if (id === last) return; last = id;
-  setTimeout(() => { if (id === last) send(id); }, 0);
+  setTimeout(() => { if (id === last) send(id); }, %(gap)d);
 }).observe(document.body, {childList: true, subtree: true});
 find();
 })()"""
