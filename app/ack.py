@@ -22,9 +22,11 @@ import html
 
 ACK_LABEL = "frame shown"  # the hidden text box's label
 ACK_TIMEOUT_S = 1.0  # a frame not acknowledged by then no longer holds the next one back
-#: frames sent and not yet acknowledged, at most: two, so that the next frame is already in the
-#: page when it finishes drawing one (the page draws only the newest of those it holds)
-IN_FLIGHT = 2
+#: frames sent and not yet acknowledged, at most. One: the page applies every message it holds
+#: at its next animation frame, so a second frame in flight arrived with the first and was
+#: never shown (traced), and a Pause waited behind it (fuller_large, 21:59, load 7-8: Pause on
+#: screen 0.67 / 0.46 s with one, 0.91 / 0.72 s with two; updates 1.6 / 1.8 against 1.6 / 2.2)
+IN_FLIGHT = 1
 #: only a specimen with more interfaces than this gets flow control: a small specimen's frames
 #: are small, viser draws only the newest of those a page holds, and the acknowledgement's round
 #: trip cost the paper scene a third of its updates (7.7 -> 5.2 /s at load 2, docs/explorer.md)

@@ -30,6 +30,7 @@ from .inspect import Pick
 from .layers import (
     BAND_WIDTH,
     COLORS,
+    LARGE_INTERFACES,
     MESH_TRIANGLES,
     cell_image,
     cell_vertex_colors,
@@ -41,6 +42,7 @@ from .session import Frame
 
 Z_BANDS, Z_CRACKS, Z_NOW, Z_SEL, Z_FRAME = 0.02, 0.03, 0.035, 0.038, 0.04
 CRACK_CHUNK = 24  # cracks per frozen chunk node
+CRACK_WIDTH = 2.0  # screen pixels
 _EMPTY = np.zeros((1, 2, 3), np.float32)  # a degenerate stand-in for an empty layer
 FIT_MARGIN = 1.06  # the fitted camera shows this much more than the specimen
 CAMERA_DISTANCE = 200.0  # in: looking straight down from far away (no orthographic camera)
@@ -80,25 +82,15 @@ class View:
         self._size: tuple[float, float] | None = None
         self._aspect: float | None = None
         self.cells: viser.GlbHandle | viser.ImageHandle | None = None
-        self.bands = [
-            sc.add_line_segments(
-                f"/bands/{k}",
-                _EMPTY,
-                _rgb(name),
-                thickness=BAND_WIDTH[k],
-                thickness_units="screen",
-                visible=False,
-            )
-            for k, name in enumerate(("band40", "band60", "band80"))
-        ]
-        self.cracks = sc.add_line_segments(
-            "/cracks/tail",
-            _EMPTY,
-            _rgb("crack"),
-            thickness=2.0,
-            thickness_units="screen",
-            visible=False,
-        )
+        self.meshes = False  # bands and cracks drawn as meshes of quads (a large specimen)
+        self._world_px: float | None = None  # specimen units (in) per screen pixel, when fitted
+        self.bands: list = []
+        self.cracks = None
+        self._chunks: list = []  # frozen crack chunk nodes
+        self._make_layers(False)
+        # the meshes' light: an ambient light of intensity pi shows a mesh's color as given
+        # (three.js: ambient irradiance times albedo / pi; viser's default lights are off)
+        sc.add_light_ambient("/light/ambient", intensity=math.pi)
         self.now = sc.add_line_segments(
             "/highlight/now",
             _EMPTY,
@@ -115,7 +107,6 @@ class View:
             thickness_units="screen",
             visible=False,
         )
-        self._chunks: list = []  # frozen crack chunk nodes
         self._frozen = np.zeros(0, np.int64)  # interface ids drawn by the frozen chunks
         self._tail: np.ndarray | None = None  # None: the tail node's content is unknown
         self._crack_spec: object | None = None
@@ -128,6 +119,9 @@ class View:
     def update(self, frame: Frame, selection: Pick | None = None) -> None:
         with self.target.atomic():
             self._update_frame(frame)
+            large = frame.spec.m > LARGE_INTERFACES
+            if large != self.meshes:
+                self._make_layers(large)
             self._update_cells(frame)
             for k, (ids, seg) in enumerate(
                 zip(frame.lines.band_ids, frame.lines.bands, strict=True)
@@ -138,6 +132,78 @@ class View:
             self._update_selection(frame, selection)
         self.drawn["event"] = frame.shown
         self.drawn["generation"] = frame.generation
+
+    # -- line layers: line nodes, or meshes of quads for a large specimen ----------------------
+    def _make_layers(self, meshes: bool) -> None:
+        """(Re)make the band and crack nodes, as line nodes or (``meshes``) as meshes: a
+        software-rendered browser draws a segment as a quad of a mesh about 3x faster than
+        with viser's line material (docs/explorer.md, "Smoothness"); a large specimen has
+        thousands of band and crack segments."""
+        for h in [*self.bands, *self._chunks, *([self.cracks] if self.cracks else [])]:
+            h.remove()
+        self.meshes = meshes
+        self.bands = [
+            self._layer(f"/bands/{k}", name, BAND_WIDTH[k])
+            for k, name in enumerate(("band40", "band60", "band80"))
+        ]
+        self.cracks = self._layer("/cracks/tail", "crack", CRACK_WIDTH)
+        self._chunks, self._frozen, self._crack_spec = [], np.zeros(0, np.int64), None
+        self._tail = None
+        self._lines_key = [None] * 3
+
+    def _layer(self, name: str, color: str, px: float, seg: np.ndarray | None = None, z=0.0):
+        """A new node of ``seg`` ((n, 2, 2), in; None: empty and hidden), ``px`` screen pixels
+        wide."""
+        sc = self.target.scene
+        shown = seg is not None and len(seg) > 0
+        if not self.meshes:
+            return sc.add_line_segments(
+                name,
+                lift(seg, z) if shown else _EMPTY,
+                _rgb(color),
+                thickness=px,
+                thickness_units="screen",
+                visible=shown,
+            )
+        v, f = quads(seg if shown else np.zeros((0, 2, 2)), px * self.world_px, z)
+        return sc.add_mesh_simple(
+            name,
+            v,
+            f,
+            color=COLORS[color],
+            material="toon3",
+            side="double",
+            cast_shadow=False,
+            receive_shadow=False,
+            visible=shown,
+        )
+
+    def _set(self, handle, seg: np.ndarray, z: float, px: float) -> None:
+        """Put ``seg`` ((n, 2, 2), in) in a layer node; an empty one hides it."""
+        if self.meshes:
+            v, f = quads(seg, px * self.world_px, z)
+            handle.vertices, handle.faces = v, f
+        else:
+            handle.points = lift(seg, z) if len(seg) else _EMPTY
+        handle.visible = bool(len(seg))
+
+    @staticmethod
+    def segments(handle) -> int:
+        """Segments a layer node draws (0 when hidden)."""
+        if not handle.visible:
+            return 0
+        if isinstance(handle, viser.MeshHandle):
+            return len(handle.faces) // 2
+        return len(handle.points)
+
+    @property
+    def world_px(self) -> float:
+        """Specimen units (in) per screen pixel: the fitted camera's, else a 900 pixel tall
+        canvas showing the whole specimen."""
+        if self._world_px is not None:
+            return self._world_px
+        W, H = self._size or (1.0, 1.0)
+        return FIT_MARGIN * max(W, H) / 900.0
 
     # -- the frame and the camera --------------------------------------------------------------
     def _update_frame(self, frame: Frame) -> None:
@@ -202,6 +268,8 @@ class View:
         top = NARROW_TOP if cam.image_width < NARROW_PX else 1.0
         fov = fit_fov(W, H, aspect, top)
         half = CAMERA_DISTANCE * math.tan(fov / 2)  # the canvas' half height, in
+        if cam.image_height > 0:
+            self._world_px = 2 * half / cam.image_height  # (mesh line widths, from now on)
         y = H / 2 - (1.0 - top) * half  # the specimen's centre in the middle of the top part
         with target.atomic():
             cam.up_direction = (0.0, 1.0, 0.0)
@@ -282,12 +350,12 @@ class View:
         while len(tail) >= CRACK_CHUNK:
             part, tail = tail[:CRACK_CHUNK], tail[CRACK_CHUNK:]
             self._chunks.append(
-                self.target.scene.add_line_segments(
+                self._layer(
                     f"/cracks/chunk{len(self._chunks)}",
-                    lift(crack_segments(spec, part), Z_CRACKS),
-                    _rgb("crack"),
-                    thickness=2.0,
-                    thickness_units="screen",
+                    "crack",
+                    CRACK_WIDTH,
+                    crack_segments(spec, part),
+                    Z_CRACKS,
                 )
             )
             self._frozen = np.union1d(self._frozen, part)
@@ -296,20 +364,18 @@ class View:
         # (an empty tail after a reset must still clear the node)
         if self._tail is None or not np.array_equal(tail, self._tail):
             self._tail = tail
-            self.cracks.points = lift(crack_segments(spec, tail), Z_CRACKS) if len(tail) else _EMPTY
-            self.cracks.visible = bool(len(tail))
+            seg = crack_segments(spec, tail) if len(tail) else np.zeros((0, 2, 2))
+            self._set(self.cracks, seg, Z_CRACKS, CRACK_WIDTH)
             self.sent["lines"] += 1
         self.drawn["cracks"] = np.union1d(self._frozen, self._tail)
 
     def _update_lines(self, k: int, handle, ids: np.ndarray, seg: np.ndarray, z: float) -> None:
-        pts = lift(seg, z) if len(seg) else _EMPTY
-        key = pts.tobytes() if len(seg) else b""
+        key = lift(seg, z).tobytes() if len(seg) else b""
         self.drawn[f"band{k}"] = np.asarray(ids)
         if key == self._lines_key[k]:
             return
         self._lines_key[k] = key
-        handle.points = pts
-        handle.visible = bool(len(seg))
+        self._set(handle, seg, z, BAND_WIDTH[k])
         self.sent["lines"] += 1
 
     def _update_now(self, frame: Frame) -> None:
@@ -342,6 +408,28 @@ class View:
             seg = np.stack([poly, np.roll(poly, -1, axis=0)], axis=1)
         self.selection.points = lift(seg, Z_SEL)
         self.selection.visible = True
+
+
+def quads(seg: np.ndarray, width: float, z: float) -> tuple[np.ndarray, np.ndarray]:
+    """A mesh of one quad per segment ((n, 2, 2), in): ``width`` wide, each end extended by half
+    of it (a wavy crack's joints close), at height z: vertices (4n, 3) float32 and faces (2n, 3)
+    uint32; for no segments, one degenerate triangle (a mesh node needs one)."""
+    seg = np.asarray(seg, float).reshape(-1, 2, 2)
+    n = len(seg)
+    if n == 0:
+        return np.zeros((3, 3), np.float32), np.array([[0, 1, 2]], np.uint32)
+    a, b = seg[:, 0], seg[:, 1]
+    d = b - a
+    length = np.linalg.norm(d, axis=1, keepdims=True)
+    d = np.divide(d, length, out=np.tile([1.0, 0.0], (n, 1)), where=length > 0) * (width / 2)
+    nrm = np.column_stack([-d[:, 1], d[:, 0]])
+    a, b = a - d, b + d
+    v = np.empty((n, 4, 3), np.float32)
+    v[:, :, 2] = z
+    v[:, 0, :2], v[:, 1, :2], v[:, 2, :2], v[:, 3, :2] = a - nrm, a + nrm, b + nrm, b - nrm
+    i = 4 * np.arange(n, dtype=np.uint32)[:, None]
+    f = np.concatenate([i + [0, 1, 2], i + [0, 2, 3]], axis=1).reshape(-1, 3)
+    return v.reshape(-1, 3), f.astype(np.uint32)
 
 
 def unlit_glb(mesh: trimesh.Trimesh) -> bytes:

@@ -69,12 +69,11 @@ def assert_true_picture(app, k: int | None = None) -> None:
     for b in range(3):
         assert np.array_equal(drawn[f"band{b}"], lines.band_ids[b]), f"band {b}"
         assert v.view.bands[b].visible == bool(len(lines.band_ids[b]))
+        assert v.view.segments(v.view.bands[b]) == len(lines.bands[b])
     assert np.array_equal(drawn["cracks"], lines.cracked)
     tail_visible = v.view.cracks.visible
     assert tail_visible == bool(len(v.view._tail))  # an empty tail is never left on screen
-    assert sum(len(c.points) for c in v.view._chunks) + (
-        len(v.view.cracks.points) if tail_visible else 0
-    ) == len(lines.cracks)
+    assert sum(v.view.segments(c) for c in [*v.view._chunks, v.view.cracks]) == len(lines.cracks)
     assert np.array_equal(drawn["classes"], cell_classes(sim.specimen, state.active))
     now = sim.events[f.shown - 1].cracked if f.shown else ()
     assert tuple(drawn["now"]) == tuple(now) and v.view.now.visible == bool(now)
@@ -584,10 +583,10 @@ def test_a_page_that_acknowledges_gets_no_more_frames_than_it_draws(app, monkeyp
     assert v.sent_frames == base + IN_FLIGHT  # the page acknowledged none of them
     assert v.view.drawn["event"] == IN_FLIGHT  # (event k went out as frame base + k)
     assert v.skipped == 6 - IN_FLIGHT - 1  # waiting frames replaced by newer ones
-    v.on_ack(v.sent_frames - 1)  # one of them drawn: the newest frame goes out, whole
+    v.on_ack(base + 1)  # the first of them drawn: the newest frame goes out, whole
     assert v.view.drawn["event"] == 6 and v.sent_frames == base + IN_FLIGHT + 1
     assert_true_picture(app, 6)
-    s.step()  # frames base + 2 and base + 3 are in flight: these wait ...
+    s.step()  # IN_FLIGHT frames (base + 2 ...) are in flight: these wait ...
     s.step()
     assert s.wait_idle(20) and v.view.drawn["event"] == 6
     # ... until the acknowledgement is overdue
@@ -600,7 +599,8 @@ def test_a_page_that_acknowledges_gets_no_more_frames_than_it_draws(app, monkeyp
     for _ in range(3):
         s.step()
         assert s.wait_idle(20)
-    assert v.view.drawn["event"] == 10 and not v.caught_up  # (event 11 waits)
+    # (events 9 .. 8 + IN_FLIGHT went out, event 11 waits)
+    assert v.view.drawn["event"] == 8 + IN_FLIGHT and not v.caught_up
     s.reset()
     assert s.wait_idle(20) and v.view.drawn["event"] == 0
     assert_true_picture(app, 0)
@@ -694,3 +694,40 @@ def test_sessions_share_cells_and_a_redraw_of_an_event_reuses_its_state(monkeypa
     finally:
         a.close()
         server.stop()
+
+
+def test_a_large_specimen_draws_bands_and_cracks_as_meshes_of_quads(app, monkeypatch):
+    """Over LARGE_INTERFACES the bands and cracks are meshes, one quad per segment (its centre
+    the segment's midpoint), and still the engine's state on every path: steps, back, a run,
+    reset; back under the limit they are line nodes again."""
+    import rigidint_app.view as view_mod
+    from rigidint_app.layers import crack_segments
+
+    s, v = app.shared, app.viewer
+    monkeypatch.setattr(view_mod, "LARGE_INTERFACES", 0)  # as if the paper scene were large
+    s.step(30)
+    assert s.wait_idle(60)
+    assert v.view.meshes and isinstance(v.view.bands[0], viser.MeshHandle)
+    assert_true_picture(app)
+    f = s.last_frame
+    for b in range(3):
+        seg = f.lines.bands[b]
+        if len(seg):
+            centres = v.view.bands[b].vertices.reshape(-1, 4, 3).mean(axis=1)[:, :2]
+            assert np.allclose(centres, seg.mean(axis=1), atol=1e-5)
+    drawn = np.concatenate(
+        [h.vertices.reshape(-1, 4, 3) for h in [*v.view._chunks, v.view.cracks] if h.visible]
+    )
+    want = crack_segments(f.spec, f.lines.cracked)
+    assert np.allclose(
+        np.sort(drawn.mean(axis=1)[:, 0]), np.sort(want.mean(axis=1)[:, 0]), atol=1e-5
+    )
+    s.step_back(10)
+    assert_true_picture(app, 20)
+    s.reset()
+    assert_true_picture(app, 0)
+    assert not v.view.cracks.visible
+    monkeypatch.setattr(view_mod, "LARGE_INTERFACES", 10**9)
+    s.step(2)
+    assert_true_picture(app, 2)
+    assert not v.view.meshes and not isinstance(v.view.bands[0], viser.MeshHandle)
