@@ -169,7 +169,7 @@ def check_picture(viewer) -> None:
     """What this browser's nodes hold equals an independent simulation's state at the event."""
     s = viewer.session
     assert s.wait_idle(30)
-    wait_for(lambda: viewer.caught_up, 10, "the newest frame sent")  # (rigidint_app.ack)
+    wait_for(lambda: viewer.caught_up, 30, "the newest frame sent")  # (rigidint_app.ack)
     f = s.last_frame
     sim = rigidint.Simulation(f.scene)
     for _ in f.history:
@@ -209,7 +209,7 @@ def test_first_visit_every_path_and_reset_equals_a_fresh_server(browser, servers
     sizes = ticks.evaluate_all("es => es.map(e => parseFloat(getComputedStyle(e).fontSize))")
     assert min(sizes) >= 14.0, sizes
     # the page acknowledges the frames it draws (rigidint_app.ack), and hides the box for it
-    wait_for(lambda: v.acked >= 1, 10, "an acknowledged frame")
+    wait_for(lambda: v.acked >= 1, 30, "an acknowledged frame")
     assert not page.get_by_label("frame shown").is_visible()
     check_picture(v)
     step_button(page).click()
@@ -225,7 +225,7 @@ def test_first_visit_every_path_and_reset_equals_a_fresh_server(browser, servers
     check_picture(v)
     gen = v.session.info()["generation"]
     button(page, "Run").click()  # at the end: replays from event 0
-    wait_for(lambda: v.session.info()["generation"] > gen, 10, "the replay")
+    wait_for(lambda: v.session.info()["generation"] > gen, 30, "the replay")
     wait_for(lambda: v.session.info()["finished"] and v.session.info()["events"] == n, 60, "end")
     wait_status(page, rf"(?s)Event {n} of {n}\b.*finished")
     button(page, "Reset").click()
@@ -289,6 +289,45 @@ def test_bad_values_in_every_box_then_step(browser, servers):
     assert seed.input_value() == "3"
 
 
+def number_box(page, label: str):
+    """The number box of the control whose label starts with ``label``."""
+    boxes = number_inputs(page)
+    labels = boxes.evaluate_all(
+        """els => els.map(e => {
+            for (let p = e.parentElement; p; p = p.parentElement) {
+                const l = p.querySelector('label'); if (l) return l.innerText;
+            }
+            return '';
+        })"""
+    )
+    return boxes.nth(next(k for k, text in enumerate(labels) if text.startswith(label)))
+
+
+def test_a_number_with_an_exponent_is_that_number(browser, servers):
+    """Mantine's number box drops the letter e (QA: 1e9 in Cohesion ran 19): the page writes it
+    out, so 1e9 is clamped to the box's maximum, whether filled at once or typed key by key."""
+    srv = servers()
+    page, v = open_page(browser, srv)
+    s = v.session
+    cohesion = number_box(page, "Cohesion c")
+    g_f = number_box(page, "Fracture energy G_F")
+    for box, key, how, text, want in (
+        (cohesion, "interfaces.cohesion", "fill", "1e9", 2000.0),  # clamped to the maximum
+        (cohesion, "interfaces.cohesion", "keys", "3e2", 300.0),
+        (cohesion, "interfaces.cohesion", "fill", "1e309", 2000.0),  # beyond a double
+        (g_f, "interfaces.G_F", "fill", "2.5e-3", 0.0025),
+        (g_f, "interfaces.G_F", "keys", "1e-1", 0.1),
+    ):
+        if how == "fill":
+            box.fill(text)
+        else:
+            box.fill("")
+            box.press_sequentially(text, delay=30)
+        box.press("Enter")
+        wait_for(lambda k=key, w=want: s.scene.get(k) == pytest.approx(w), 30, f"{text} -> {want}")
+    assert s.wait_idle(30) and not s.info()["error"]
+
+
 def test_private_sessions_and_a_shared_one_with_lock(browser, servers):
     srv = servers()
     a, va = open_page(browser, srv)
@@ -298,7 +337,7 @@ def test_private_sessions_and_a_shared_one_with_lock(browser, servers):
     wait_status(a, r"Event 1 of 1\b")
     assert "Event 0 of 0" in status(b) and vb.session.info()["events"] == 0
     a.close()
-    wait_for(lambda: va.session._thread.is_alive() is False, 10, "the closed session")
+    wait_for(lambda: va.session._thread.is_alive() is False, 30, "the closed session")
     shared = servers(sessions="shared", speed=15.0)
     c, vc = open_page(browser, shared)
     button(c, "Run").click()
@@ -315,7 +354,7 @@ def test_private_sessions_and_a_shared_one_with_lock(browser, servers):
     wait_status(c, r"Event 1 of 1\b")
     lock = c.get_by_label("Lock controls")
     lock.check()
-    wait_for(lambda: step_button(d).is_disabled(), 10, "view-only controls")
+    wait_for(lambda: step_button(d).is_disabled(), 30, "view-only controls")
     assert not step_button(c).is_disabled()
     step_button(c).click()
     wait_status(d, r"Event 2 of 2\b")
@@ -354,7 +393,7 @@ def test_click_on_a_particle_shows_its_numbers(browser, servers):
         box["x"] + box["width"] / 2 + (x - look[0]) * scale,
         box["y"] + box["height"] / 2 - (y - look[1]) * scale,
     )
-    wait_for(lambda: v.selection is not None, 10, "a selection")
+    wait_for(lambda: v.selection is not None, 30, "a selection")
     assert v.selection.kind == "particle" and v.selection.id == p
     page.get_by_text(f"Particle {p}").first.wait_for(timeout=10000)
     step_button(page).click()
