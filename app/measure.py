@@ -311,7 +311,7 @@ def measure_large(scene: str) -> None:
                 acks.append((time.perf_counter(), k))
                 on_ack(k)
 
-            v.on_ack = record  # type: ignore[method-assign]
+            v.on_ack = record
             page.get_by_role("button", name="Run", exact=True).click()
             time.sleep(4)  # (at full speed fuller_large runs to its end in 6-20 s here)
             if v.session.info()["finished"]:

@@ -155,7 +155,8 @@ class View:
         """A new node of ``seg`` ((n, 2, 2), in; None: empty and hidden), ``px`` screen pixels
         wide."""
         sc = self.target.scene
-        shown = seg is not None and len(seg) > 0
+        seg = np.zeros((0, 2, 2)) if seg is None else seg
+        shown = len(seg) > 0
         if not self.meshes:
             return sc.add_line_segments(
                 name,
@@ -165,7 +166,7 @@ class View:
                 thickness_units="screen",
                 visible=shown,
             )
-        v, f = quads(seg if shown else np.zeros((0, 2, 2)), px * self.world_px, z)
+        v, f = quads(seg, px * self.world_px, z)
         return sc.add_mesh_simple(
             name,
             v,
