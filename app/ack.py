@@ -22,15 +22,19 @@ import html
 
 ACK_LABEL = "frame shown"  # the hidden text box's label
 ACK_TIMEOUT_S = 1.0  # a frame not acknowledged by then no longer holds the next one back
-#: frames sent and not yet acknowledged, at most: two, so that the next frame is already in the
-#: page when it finishes drawing one (the page draws only the newest of those it holds)
-IN_FLIGHT = 2
+#: frames sent and not yet acknowledged, at most. One: the page applies every message it holds
+#: at its next animation frame, so a second frame in flight arrived with the first and was
+#: never shown (traced), and a Pause waited behind it (fuller_large, 21:59, load 7-8: Pause on
+#: screen 0.67 / 0.46 s with one, 0.91 / 0.72 s with two; updates 1.6 / 1.8 against 1.6 / 2.2)
+IN_FLIGHT = 1
 #: only a specimen with more interfaces than this gets flow control: a small specimen's frames
 #: are small, viser draws only the newest of those a page holds, and the acknowledgement's round
 #: trip cost the paper scene a third of its updates (7.7 -> 5.2 /s at load 2, docs/explorer.md)
 FLOW_INTERFACES = 8000
 FRAME_ATTR = "data-rigidint-frame"
 HOLD_MS = 150  # no acknowledgement this soon after the user touched the page (see _JS)
+THROTTLE_MS = 50  # viser's page sends at most one GUI message per this, holding the rest
+GAP_MS = THROTTLE_MS + 15  # between two acknowledgements, at least (see _JS)
 
 _JS = """(() => {
 if (window.__rigidintAck) return; window.__rigidintAck = true;
@@ -58,17 +62,26 @@ for (const t of ['pointerdown', 'pointerup', 'click', 'keydown', 'keyup', 'input
   document.addEventListener(t, (e) => { if (e.target !== box) touched = performance.now(); }, true);
 document.addEventListener('pointermove',
   (e) => { if (e.buttons) touched = performance.now(); }, true);
+// The throttle sends a message at once only when its own timer (THROTTLE_MS after its last
+// send) has run; else it holds the message until that timer runs, which on a page busy drawing
+// is one canvas frame later, and its late send starts the next window just when the next
+// acknowledgement comes: every acknowledgement went out a frame late. So an acknowledgement is
+// typed GAP_MS after its frame's status came (and after the previous one): the throttle's
+// timer, set no later than that, falls due first and runs first, and this one goes out at once.
+let sent = -1e9;
 const send = (id) => {
-  const wait = touched + %(hold)d - performance.now();
+  const now = performance.now();
+  const wait = Math.max(touched + %(hold)d, sent + %(gap)d) - now;
   if (wait > 0) { setTimeout(() => { if (id === last) send(id); }, wait); return; }
   const input = find(); if (!input) return;
   const set = Object.getOwnPropertyDescriptor(Object.getPrototypeOf(input), 'value').set;
+  sent = now;
   set.call(input, id); input.dispatchEvent(new Event('input', {bubbles: true}));
 };
 new MutationObserver(() => {
   const s = document.querySelector('[%(attr)s]'); if (!s) return;
   const id = s.getAttribute('%(attr)s'); if (id === last) return; last = id;
-  requestAnimationFrame(() => setTimeout(() => { if (id === last) send(id); }, 0));
+  setTimeout(() => { if (id === last) send(id); }, %(gap)d);
 }).observe(document.body, {childList: true, subtree: true});
 find();
 })()"""
@@ -76,7 +89,7 @@ find();
 
 def ack_script_html() -> str:
     """An invisible element whose error handler installs the page's acknowledging script."""
-    js = _JS % {"label": ACK_LABEL, "attr": FRAME_ATTR, "hold": HOLD_MS}
+    js = _JS % {"label": ACK_LABEL, "attr": FRAME_ATTR, "hold": HOLD_MS, "gap": GAP_MS}
     return (
         '<img src="data:image/gif;base64,invalid" style="display:none" '
         f'onerror="{html.escape(js, quote=True)}">'
