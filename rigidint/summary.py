@@ -33,7 +33,8 @@ def summary(sim: Simulation, interrupted: bool = False) -> dict[str, Any]:
             # failed interfaces (with the paper's law: those of the events; a sawtooth tooth
             # that leaves stiffness is an event but not a crack)
             "cracked": int(eng.cracked.sum()),
-            "left": len(left),
+            # discs that left (the boundary interfaces' points, r = 0, go with them uncounted)
+            "left": int(np.count_nonzero(~spec.is_point[np.asarray(left, np.int64)])),
         },
         "peak": {"P": P_peak, "w": w_peak},
         "final": {

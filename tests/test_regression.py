@@ -158,7 +158,7 @@ PINS = {
     ),
     # re-pinned (issue 14): 80 teeth (was 40: the sequentially linear jumps' share halves),
     # narrow gaps, bonded grips, G_F = 0.02, grips that hold u_x = 0 (the energy check,
-    # docs/mechanics.md 5a); at separation the discs and grip points all leave (no load path)
+    # docs/mechanics.md 5a); at separation every disc leaves (no load path is left)
     "tension_softening": dict(
         generated=253,
         kept=252,
@@ -166,7 +166,7 @@ PINS = {
         cut_by_notch=5,
         events=1709,
         cracked=19,
-        left=276,
+        left=252,
         P_peak=1146.3599661217443,
         w_peak=5.475100174821859e-05,
         W_f=0.10838448216330838,
