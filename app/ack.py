@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import html
 
+from .layers import LARGE_INTERFACES
+
 ACK_LABEL = "frame shown"  # the hidden text box's label
 ACK_TIMEOUT_S = 1.0  # a frame not acknowledged by then no longer holds the next one back
 #: frames sent and not yet acknowledged, at most. One: the page applies every message it holds
@@ -30,7 +32,7 @@ IN_FLIGHT = 1
 #: only a specimen with more interfaces than this gets flow control: a small specimen's frames
 #: are small, viser draws only the newest of those a page holds, and the acknowledgement's round
 #: trip cost the paper scene a third of its updates (7.7 -> 5.2 /s at load 2, docs/explorer.md)
-FLOW_INTERFACES = 8000
+FLOW_INTERFACES = LARGE_INTERFACES  # (the same "large" as the view's meshes and short cracks)
 FRAME_ATTR = "data-rigidint-frame"
 HOLD_MS = 150  # no acknowledgement this soon after the user touched the page (see _JS)
 THROTTLE_MS = 50  # viser's page sends at most one GUI message per this, holding the rest
