@@ -13,7 +13,9 @@ neighbors within a gap of ``gap[0]..gap[1]`` times the smaller radius, which kee
 network connected at small beta, and every gap (disc-disc and disc-wall) is at least ``gap[0]``
 times the smaller radius. Work per disc is bounded (a fixed neighborhood in a cell grid), so the
 whole packing is linear in the number of discs. Above ``COMPILED_ABOVE`` discs the same method runs
-compiled (front.py).
+compiled (front.py), with numba's own random stream. Up to ``COMPILED_ABOVE`` discs pack() runs
+``_place_compiled`` (small_front.py, numba): the same packing bit for bit as ``_place``, the
+pure-Python reference kept here, which tests/test_packing_fast.py compares it with.
 """
 
 from __future__ import annotations
@@ -110,7 +112,7 @@ def pack(
             place, radii, float(W), float(height), g_lo, g_hi, int(rng.integers(2**31))
         )
     else:
-        x, y, r = _place(radii, width, height, g_lo, g_hi, rng)
+        x, y, r = _place_compiled(radii, width, height, g_lo, g_hi, rng)
     placed = len(r)
     fill = gradation.kind == "fuller" and gradation.aggregate_fraction is None
     # a fixed fraction near the dense one: the specimen is full when the last few discs come
@@ -176,6 +178,14 @@ def interruptible(fn, *args):
     return out["value"]
 
 
+def _size_classes(radii: np.ndarray) -> np.ndarray:
+    """(N,) int: the size class of each radius, of _N_BINS geometric classes."""
+    lo, hi = radii.min(), radii.max()
+    edges = np.geomspace(lo, hi * (1 + 1e-12), _N_BINS + 1) if hi > lo else None
+    idx = np.zeros(len(radii), int) if edges is None else np.searchsorted(edges, radii) - 1
+    return np.clip(idx, 0, _N_BINS - 1)
+
+
 class _Pool:
     """Remaining radii in size classes, drawn so that every class keeps pace with the packing.
 
@@ -193,10 +203,7 @@ class _Pool:
     BALANCE = 30.0
 
     def __init__(self, radii: np.ndarray, rng: np.random.Generator):
-        lo, hi = radii.min(), radii.max()
-        edges = np.geomspace(lo, hi * (1 + 1e-12), _N_BINS + 1) if hi > lo else None
-        idx = np.zeros(len(radii), int) if edges is None else np.searchsorted(edges, radii) - 1
-        idx = np.clip(idx, 0, _N_BINS - 1)
+        idx = _size_classes(radii)
         self.bins: list[list[float]] = [[] for _ in range(_N_BINS)]
         for rr, b in zip(radii[::-1].tolist(), idx[::-1].tolist(), strict=True):
             self.bins[b].append(rr)  # reversed, so that pop() yields the original order
@@ -232,7 +239,36 @@ class _Pool:
         return rr
 
 
+def _place_compiled(radii, width, height, g_lo, g_hi, rng, exp_margin=1e-9):
+    """``_place``, compiled (small_front.py): the same x, y, r, and rng left in the same state.
+    A size class whose draw falls within ``exp_margin`` of a class boundary is drawn with
+    numpy's exp (1 = every draw, as the tests check)."""
+    from . import small_front
+
+    assert small_front.N_BINS == _N_BINS
+    idx = _size_classes(radii)
+    order = np.argsort(idx, kind="stable")
+    start = np.zeros(_N_BINS + 1, np.int64)
+    start[1:] = np.cumsum(np.bincount(idx, minlength=_N_BINS))
+    return small_front.place(
+        np.ascontiguousarray(radii[order], dtype=np.float64),
+        start,
+        float(np.sum(radii**2)),
+        math.inf if width is None else float(width),
+        float(height),
+        float(g_lo),
+        float(g_hi),
+        float(_Pool.BALANCE),
+        float(FILL_SLACK),
+        float(exp_margin),
+        2.0,  # the exponent of pow, not a constant to the compiler (see small_front)
+        rng,
+    )
+
+
 def _place(radii, width, height, g_lo, g_hi, rng):
+    """The reference advancing front in Python and numpy; pack() runs _place_compiled, which
+    gives the same packing bit for bit (tests/test_packing_fast.py)."""
     n_max = len(radii)
     W = math.inf if width is None else float(width)
     H = float(height)

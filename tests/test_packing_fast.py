@@ -1,0 +1,95 @@
+"""The compiled small-packing front (small_front.py) equals the reference (_place) exactly."""
+
+import numpy as np
+import pytest
+
+from rigidint.model import packing
+from rigidint.model.gradation import Gradation
+
+PAPER = Gradation()
+FULLER_PAPER = Gradation("fuller", 0.4, 1.4, 0.5, None)  # the explorer's Fuller paper scene
+
+
+def assert_same(radii_of, width, height, seed, gap=(0.02, 0.1), **compiled):
+    """Both fronts from the same generator: the same x, y, r, bit for bit, and the generator
+    left in the same state. Returns (discs placed, discs requested)."""
+    out = []
+    for place, kw in ((packing._place, {}), (packing._place_compiled, compiled)):
+        rng = np.random.default_rng(seed)
+        radii = radii_of(rng)
+        xyr = place(radii, width, height, gap[0], gap[1], rng, **kw)
+        out.append((xyr, rng.bit_generator.state))
+    (ref, ref_state), (got, got_state) = out
+    for a, b in zip(ref, got, strict=True):
+        assert a.dtype == b.dtype == np.float64
+        assert np.array_equal(a, b)
+    assert got_state == ref_state
+    return len(ref[0]), len(radii)
+
+
+def graded(g, width, height):
+    return lambda rng: g.radii(rng, (width or 0.0) * height)
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_paper_auto_width(seed):
+    assert assert_same(graded(PAPER, None, 16.0), None, 16.0, seed) == (264, 264)
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_fuller_fills_the_specimen(seed):
+    g = Gradation("fuller", 0.3, 1.0, (0.3, 0.5, 0.8)[seed % 3], None)
+    placed, requested = assert_same(graded(g, 8.0, 7.0), 8.0, 7.0, seed)
+    assert placed > 50
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_fuller_paper_scene(seed):
+    placed, _ = assert_same(graded(FULLER_PAPER, 16.41, 16.0), 16.41, 16.0, seed)
+    assert placed > 400
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_tall_narrow_wide_gaps(seed):
+    g = Gradation("fuller", 0.3, 1.0, 0.7, None)
+    assert_same(graded(g, 3.0, 20.0), 3.0, 20.0, seed, gap=(0.05, 0.3))
+    assert_same(graded(PAPER, None, 8.0), None, 8.0, seed, gap=(0.1, 0.1))
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_not_everything_fits(seed):
+    g = Gradation("fuller", 0.3, 1.0, 0.5, 0.85)  # more than fits (pack raises)
+    placed, requested = assert_same(graded(g, 8.0, 8.0), 8.0, 8.0, seed)
+    assert placed < requested
+    placed, requested = assert_same(graded(PAPER, None, 16.0), 16.0, 8.0, seed)
+    assert placed < requested
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_one_size(seed):
+    """Equal radii: a single size class."""
+    assert_same(lambda rng: np.full(120, 0.4), 9.0, 5.0, seed, gap=(0.03, 0.2))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_numpy_exp_fallback(seed):
+    """exp_margin=1: every size class drawn with numpy's own exp, still the same packing."""
+    assert_same(graded(PAPER, None, 16.0), None, 16.0, seed, exp_margin=1.0)
+    g = Gradation("fuller", 0.3, 1.0, 0.5, None)
+    assert_same(graded(g, 8.0, 7.0), 8.0, 7.0, seed, exp_margin=1.0)
+
+
+def test_pack_runs_the_compiled_front(monkeypatch):
+    """pack() with the compiled front equals pack() with the reference."""
+    fast = [packing.pack(FULLER_PAPER, 16.41, 16.0, 0), packing.pack(PAPER, None, 16.0, 1)]
+    calls = []
+
+    def reference(*args, **kw):
+        calls.append(1)
+        return packing._place(*args, **kw)
+
+    monkeypatch.setattr(packing, "_place_compiled", reference)
+    slow = [packing.pack(FULLER_PAPER, 16.41, 16.0, 0), packing.pack(PAPER, None, 16.0, 1)]
+    assert len(calls) == 2
+    for a, b in zip(fast, slow, strict=True):
+        assert np.array_equal(a.x, b.x) and np.array_equal(a.r, b.r) and a.width == b.width
