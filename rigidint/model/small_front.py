@@ -1,7 +1,7 @@
 """The small packings' advancing front, compiled (numba), equal bit for bit to ``packing._place``.
 
 ``packing._place`` (pure Python and numpy) stays the reference: ``place`` here gives the same x,
-y, r for every input (tests/test_packing_fast.py checks it on many seeds and shapes), about 30x
+y, r for every input (tests/test_packing_fast.py checks it on many seeds and shapes), about 50x
 faster. Its loop is the one of ``front.place`` (a cell grid kept as linked lists, a binary heap
 of anchors ordered by (x, y, id)), with everything that decides the packing done as _place does
 it, in the same floating-point order:
@@ -22,7 +22,16 @@ it, in the same floating-point order:
 ``np.exp`` is the C library's ``exp`` where numpy has no SIMD exp of its own for float64 (the
 machines this runs on: AVX2, no AVX-512); with AVX-512 numpy uses its own, and a weight that
 differs in the last bit changes a drawn size class only if the uniform draw falls within about
-1e-16 of a class boundary.
+1e-16 of a class boundary; such a draw (within ``margin``, 1e-9) is decided by numpy itself
+(``_preferred_numpy``), so that the packing is the same there too.
+
+Measured (2-core shared machine, median of 5 pack() calls after one warm-up, before = _place):
+the explorer's Fuller paper scene, ``pack(Gradation("fuller", 0.4, 1.4, 0.5, None), 16.41, 16.0,
+0)`` (504 discs), 312-548 ms before, 5.1-5.4 ms after; the paper1987 default scene, ``pack(
+Gradation(), None, 16.0, 0)`` (264 discs), 148-152 ms before, 3.6-3.8 ms after. Compiling takes
+5-7 s on the first call; numba's on-disk cache (``cache=True``, in ``__pycache__``) removes it
+in later processes, whose first call then takes 0.3-0.45 s, most of it numba's own start-up
+(about 25 ms once numba has compiled or loaded anything else).
 """
 
 from __future__ import annotations
