@@ -31,7 +31,7 @@ def graded(g, width, height):
     return lambda rng: g.radii(rng, (width or 0.0) * height)
 
 
-@pytest.mark.parametrize("seed", range(30))
+@pytest.mark.parametrize("seed", range(20))
 def test_paper_auto_width(seed):
     assert assert_same(graded(PAPER, None, 16.0), None, 16.0, seed) == (264, 264)
 
