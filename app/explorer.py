@@ -27,6 +27,7 @@ from rigidint.scene import Scene, gallery, load_scene
 
 from .guard import Guard
 from .layers import shared_cells
+from .page import make_server
 from .session import Session
 from .viewer import Viewer
 
@@ -254,7 +255,7 @@ def serve(args: argparse.Namespace) -> int:
         token = token or secrets.token_urlsafe(12)
     if token is not None and (not token.strip() or len(token) > 200):
         raise RigidintError("--token: give 1-200 characters")
-    server = viser.ViserServer(host=host, port=args.port, verbose=False)
+    server = make_server(host, args.port)
     try:
         app = build_app(
             server, scene=scene, sessions=getattr(args, "sessions", "private"), token=token

@@ -33,6 +33,7 @@ import viser
 
 from .browser import launch
 from .explorer import build_app
+from .page import make_server
 
 WATCH = """() => {
   // the status (not a scene description that counts interfaces too) is an element whose
@@ -138,7 +139,7 @@ class WsClient:
 
 
 def measure_sessions(n: int) -> None:
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    server = make_server("127.0.0.1", 0)
     app = build_app(server)
     rss0 = rss_mib()
     clients = []
@@ -217,7 +218,7 @@ def _page(pw, tmp, url: str, timeout: float = 60000):
 def measure_browser(changes: int) -> None:
     from playwright.sync_api import sync_playwright
 
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    server = make_server("127.0.0.1", 0)
     app = build_app(server)
     try:
         with sync_playwright() as pw, tempfile.TemporaryDirectory() as tmp:
@@ -280,7 +281,7 @@ def measure_large(scene: str) -> None:
     from playwright.sync_api import sync_playwright
 
     t0 = time.perf_counter()
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    server = make_server("127.0.0.1", 0)
     app = build_app(server, scene)
     print(f"{scene}: built in {time.perf_counter() - t0:.1f} s")
     try:
@@ -362,7 +363,7 @@ def measure_render(scene: str | None, event: int = 20, lights: bool = True) -> N
     hidden. The page shows at most this many updates per second."""
     from playwright.sync_api import sync_playwright
 
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    server = make_server("127.0.0.1", 0)
     app = build_app(server, scene) if scene else build_app(server)
     if not lights:  # (nothing the explorer draws is lit: its cells are unlit, its lines too)
         server.scene.configure_default_lights(enabled=False, cast_shadow=False)

@@ -4,10 +4,10 @@ changed layers are sent.
 Layers (z from the bottom up): the particle cells (one trimesh with vertex colors: carrying,
 supported/loaded, left; the page's white shows in the gaps and outlines them; a large specimen's
 cells are one picture instead, see layers.MESH_TRIANGLES), the three force bands, the wavy
-cracks, the interfaces that crack at the shown event and the selection, the specimen frame
-(outline, support and loaded regions, notch).
+cracks (both meshes of quads, one per segment), the interfaces that crack at the shown event
+and the selection, the specimen frame (outline, support and loaded regions, notch).
 
-The browser rebuilds a line node's whole geometry on every update. Cracks only accumulate while
+The browser rebuilds a node's whole geometry on every update. Cracks only accumulate while
 a run goes on, so they are kept in chunks: full chunks stay as they are, only the newest (small)
 chunk is sent each frame. ``drawn`` mirrors what the browser's nodes hold (interface ids per
 layer), so tests compare it with the engine's state at the shown event.
@@ -30,7 +30,6 @@ from .inspect import Pick
 from .layers import (
     BAND_WIDTH,
     COLORS,
-    LARGE_INTERFACES,
     MESH_TRIANGLES,
     cell_image,
     cell_vertex_colors,
@@ -82,12 +81,11 @@ class View:
         self._size: tuple[float, float] | None = None
         self._aspect: float | None = None
         self.cells: viser.GlbHandle | viser.ImageHandle | None = None
-        self.meshes = False  # bands and cracks drawn as meshes of quads (a large specimen)
         self._world_px: float | None = None  # specimen units (in) per screen pixel, when fitted
         self.bands: list = []
         self.cracks = None
         self._chunks: list = []  # frozen crack chunk nodes
-        self._make_layers(False)
+        self._make_layers()
         # the meshes' light: an ambient light of intensity pi shows a mesh's color as given
         # (three.js: ambient irradiance times albedo / pi; viser's default lights are off)
         sc.add_light_ambient("/light/ambient", intensity=math.pi)
@@ -119,9 +117,6 @@ class View:
     def update(self, frame: Frame, selection: Pick | None = None) -> None:
         with self.target.atomic():
             self._update_frame(frame)
-            large = frame.spec.m > LARGE_INTERFACES
-            if large != self.meshes:
-                self._make_layers(large)
             self._update_cells(frame)
             for k, (ids, seg) in enumerate(
                 zip(frame.lines.band_ids, frame.lines.bands, strict=True)
@@ -133,15 +128,12 @@ class View:
         self.drawn["event"] = frame.shown
         self.drawn["generation"] = frame.generation
 
-    # -- line layers: line nodes, or meshes of quads for a large specimen ----------------------
-    def _make_layers(self, meshes: bool) -> None:
-        """(Re)make the band and crack nodes, as line nodes or (``meshes``) as meshes: a
-        software-rendered browser draws a segment as a quad of a mesh about 3x faster than
-        with viser's line material (docs/explorer.md, "Smoothness"); a large specimen has
-        thousands of band and crack segments."""
-        for h in [*self.bands, *self._chunks, *([self.cracks] if self.cracks else [])]:
-            h.remove()
-        self.meshes = meshes
+    # -- line layers: meshes of quads ----------------------------------------------------------
+    def _make_layers(self) -> None:
+        """Make the band and crack nodes, as meshes of quads (one per segment), not viser's
+        line nodes: a software-rendered browser draws a segment as a quad of a mesh about 3x
+        faster than with viser's line material, and the paper scene then shows 18 updates a
+        second instead of 14 (docs/explorer.md, "Smoothness"); on screen they look the same."""
         self.bands = [
             self._layer(f"/bands/{k}", name, BAND_WIDTH[k])
             for k, name in enumerate(("band40", "band60", "band80"))
@@ -157,15 +149,6 @@ class View:
         sc = self.target.scene
         seg = np.zeros((0, 2, 2)) if seg is None else seg
         shown = len(seg) > 0
-        if not self.meshes:
-            return sc.add_line_segments(
-                name,
-                lift(seg, z) if shown else _EMPTY,
-                _rgb(color),
-                thickness=px,
-                thickness_units="screen",
-                visible=shown,
-            )
         v, f = quads(seg, px * self.world_px, z)
         return sc.add_mesh_simple(
             name,
@@ -181,11 +164,8 @@ class View:
 
     def _set(self, handle, seg: np.ndarray, z: float, px: float) -> None:
         """Put ``seg`` ((n, 2, 2), in) in a layer node; an empty one hides it."""
-        if self.meshes:
-            v, f = quads(seg, px * self.world_px, z)
-            handle.vertices, handle.faces = v, f
-        else:
-            handle.points = lift(seg, z) if len(seg) else _EMPTY
+        v, f = quads(seg, px * self.world_px, z)
+        handle.vertices, handle.faces = v, f
         handle.visible = bool(len(seg))
 
     @staticmethod

@@ -15,10 +15,10 @@ if os.environ.get("CI"):
 @pytest.fixture
 def app():
     """The explorer on a real viser server (port 0), paused at event 0 of the paper's specimen."""
-    import viser
     from rigidint_app import build_app
+    from rigidint_app.page import make_server
 
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    server = make_server("127.0.0.1", 0)
     a = build_app(server, autorun=False)
     assert a.sim.wait_idle(20)
     yield a

@@ -20,6 +20,7 @@ from rigidint_app.export import curve_csv, picture_svg, scene_toml
 from rigidint_app.guard import Bucket
 from rigidint_app.inspect import Pick, describe, pick
 from rigidint_app.layers import build_lines, cell_classes
+from rigidint_app.page import make_server
 from rigidint_app.plots import curve_data, energy_data, nice_ceiling
 from rigidint_app.session import GHOSTS
 from rigidint_app.units import SI, US
@@ -35,7 +36,7 @@ SCENE = rigidint.load_scene(default_scene_name())
 @pytest.fixture
 def app():
     """A shared-session explorer with one viewer on the server itself, paused at event 0."""
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    server = make_server("127.0.0.1", 0)
     a = build_app(server, sessions="shared")
     a.viewer = a.attach(server)
     assert a.shared.wait_idle(20)
@@ -412,7 +413,7 @@ def test_fuller_preset_fixes_the_width_and_back(app):
 
 
 def test_private_sessions_are_separate():
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    server = make_server("127.0.0.1", 0)
     app = build_app(server)
     try:
         a = app.attach(server)
@@ -462,7 +463,7 @@ def test_energy_plot_marks_the_shown_event(app):
 def test_a_scene_that_cannot_be_built_fails_build_app_at_once(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[specimen]\nheight = 1.0\n")
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    server = make_server("127.0.0.1", 0)
     try:
         with pytest.raises(RigidintError, match="does not fit"):
             build_app(server, bad)
@@ -666,7 +667,7 @@ def test_sessions_share_cells_and_a_redraw_of_an_event_reuses_its_state(monkeypa
     from rigidint_app import session as session_mod
     from rigidint_app.layers import shared_cells
 
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    server = make_server("127.0.0.1", 0)
     a = build_app(server)  # private sessions: one per viewer
     try:
         v1, v2 = a.attach(server), a.attach(server)
@@ -696,18 +697,15 @@ def test_sessions_share_cells_and_a_redraw_of_an_event_reuses_its_state(monkeypa
         server.stop()
 
 
-def test_a_large_specimen_draws_bands_and_cracks_as_meshes_of_quads(app, monkeypatch):
-    """Over LARGE_INTERFACES the bands and cracks are meshes, one quad per segment (its centre
-    the segment's midpoint), and still the engine's state on every path: steps, back, a run,
-    reset; back under the limit they are line nodes again."""
-    import rigidint_app.view as view_mod
+def test_bands_and_cracks_are_meshes_of_quads(app):
+    """The bands and cracks are meshes, one quad per segment (its centre the segment's
+    midpoint), and still the engine's state on every path: steps, back, reset."""
     from rigidint_app.layers import crack_segments
 
     s, v = app.shared, app.viewer
-    monkeypatch.setattr(view_mod, "LARGE_INTERFACES", 0)  # as if the paper scene were large
     s.step(30)
     assert s.wait_idle(60)
-    assert v.view.meshes and isinstance(v.view.bands[0], viser.MeshHandle)
+    assert all(isinstance(h, viser.MeshHandle) for h in [*v.view.bands, v.view.cracks])
     assert_true_picture(app)
     f = s.last_frame
     for b in range(3):
@@ -727,7 +725,3 @@ def test_a_large_specimen_draws_bands_and_cracks_as_meshes_of_quads(app, monkeyp
     s.reset()
     assert_true_picture(app, 0)
     assert not v.view.cracks.visible
-    monkeypatch.setattr(view_mod, "LARGE_INTERFACES", 10**9)
-    s.step(2)
-    assert_true_picture(app, 2)
-    assert not v.view.meshes and not isinstance(v.view.bands[0], viser.MeshHandle)

@@ -13,17 +13,18 @@ import os
 import re
 import tempfile
 import time
+import urllib.request
 from pathlib import Path
 
 import numpy as np
 import playwright.sync_api as sync_api
 import pytest
-import viser
 from rigidint_app import build_app
 from rigidint_app.browser import CHROMIUM, launch
 from rigidint_app.explorer import default_scene_name
 from rigidint_app.export import scene_toml
 from rigidint_app.layers import build_lines
+from rigidint_app.page import make_server
 
 import rigidint
 
@@ -55,7 +56,7 @@ class Server:
     """An explorer on port 0; closed after the test (browsers first, see ``browser``)."""
 
     def __init__(self, **kw):
-        self.server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+        self.server = make_server("127.0.0.1", 0)
         self.app = build_app(self.server, **kw)
 
     @property
@@ -326,6 +327,26 @@ def test_a_number_with_an_exponent_is_that_number(browser, servers):
         box.press("Enter")
         wait_for(lambda k=key, w=want: s.scene.get(k) == pytest.approx(w), 30, f"{text} -> {want}")
     assert s.wait_idle(30) and not s.info()["error"]
+
+
+CONTEXT_ATTRIBUTES = """() => {
+    const cs = [...document.querySelectorAll('canvas')];
+    const c = cs.sort((a, b) => b.width * b.height - a.width * a.height)[0];
+    const gl = c.getContext('webgl2');  // (the context viser made: attributes are ignored)
+    return {msaa: window.__rigidintMsaa, antialias: gl.getContextAttributes().antialias};
+}"""
+
+
+def test_a_software_renderer_draws_without_multisampling(browser, servers):
+    """The page's head script runs before viser's canvas is made: on SwiftShader (this
+    machine's headless Chromium) the WebGL context has no multisampling; ?msaa=1 keeps it."""
+    srv = servers()
+    html = urllib.request.urlopen(srv.url, timeout=30).read().decode()
+    assert html.index('id="rigidint-page"') < html.index("</head>")
+    page, _ = open_page(browser, srv)
+    assert page.evaluate(CONTEXT_ATTRIBUTES) == {"msaa": False, "antialias": False}
+    forced, _ = open_page(browser, srv, query="/?msaa=1")
+    assert forced.evaluate(CONTEXT_ATTRIBUTES) == {"msaa": True, "antialias": True}
 
 
 def test_private_sessions_and_a_shared_one_with_lock(browser, servers):

@@ -13,6 +13,7 @@ import viser
 import websockets
 from rigidint_app import build_app
 from rigidint_app.measure import camera_message
+from rigidint_app.page import make_server
 
 
 class RawClient:
@@ -70,7 +71,7 @@ def wait_for(cond, timeout: float = 20.0) -> bool:
 
 
 def test_malformed_and_flooding_client(capfd):
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    server = make_server("127.0.0.1", 0)
     app = build_app(server)
     a = b = None
     try:
