@@ -34,6 +34,10 @@ IN_FLIGHT = 1
 #: trip cost the paper scene a third of its updates (7.7 -> 5.2 /s at load 2, docs/explorer.md)
 FLOW_INTERFACES = LARGE_INTERFACES  # (the same "large" as the view's meshes and short cracks)
 FRAME_ATTR = "data-rigidint-frame"
+#: marks a frame the server wants acknowledged (a large specimen's): the page acknowledges no
+#: other, so a small specimen's page types nothing (the paper scene showed 15-19 updates a
+#: second acknowledging each frame and 18-20 without, measure browser)
+ACK_ATTR = "data-rigidint-ack"
 HOLD_MS = 150  # no acknowledgement this soon after the user touched the page (see _JS)
 THROTTLE_MS = 50  # viser's page sends at most one GUI message per this, holding the rest
 GAP_MS = THROTTLE_MS + 15  # between two acknowledgements, at least (see _JS)
@@ -83,6 +87,7 @@ const send = (id) => {
 new MutationObserver(() => {
   const s = document.querySelector('[%(attr)s]'); if (!s) return;
   const id = s.getAttribute('%(attr)s'); if (id === last) return; last = id;
+  if (!s.hasAttribute('%(ack)s')) return;
   setTimeout(() => { if (id === last) send(id); }, %(gap)d);
 }).observe(document.body, {childList: true, subtree: true});
 find();
@@ -91,16 +96,24 @@ find();
 
 def ack_script_html() -> str:
     """An invisible element whose error handler installs the page's acknowledging script."""
-    js = _JS % {"label": ACK_LABEL, "attr": FRAME_ATTR, "hold": HOLD_MS, "gap": GAP_MS}
+    js = _JS % {
+        "label": ACK_LABEL,
+        "attr": FRAME_ATTR,
+        "ack": ACK_ATTR,
+        "hold": HOLD_MS,
+        "gap": GAP_MS,
+    }
     return (
         '<img src="data:image/gif;base64,invalid" style="display:none" '
         f'onerror="{html.escape(js, quote=True)}">'
     )
 
 
-def with_frame(status: str, frame_id: int) -> str:
-    """The status HTML, marked with the number of the frame that carries it."""
-    return f'<div {FRAME_ATTR}="{frame_id}">{status}</div>'
+def with_frame(status: str, frame_id: int, ack: bool = True) -> str:
+    """The status HTML, marked with the number of the frame that carries it (and, ``ack``,
+    asking the page to acknowledge it)."""
+    asks = f" {ACK_ATTR}" if ack else ""
+    return f'<div {FRAME_ATTR}="{frame_id}"{asks}>{status}</div>'
 
 
 def parse_ack(value: object) -> int | None:

@@ -470,13 +470,14 @@ class Panel:
         return cb
 
     # -- from the worker ---------------------------------------------------------------------
-    def update(self, frame: Frame, frame_id: int = 0) -> None:
-        """Show ``frame``; ``frame_id`` numbers it for the page's acknowledgement."""
+    def update(self, frame: Frame, frame_id: int = 0, ack: bool = True) -> None:
+        """Show ``frame``; ``frame_id`` numbers it for the page's acknowledgement (asked for
+        when ``ack``)."""
         v = self.viewer
         u = v.units
         live = self.session.info()
         info = dict(frame.info, cracked_now=len(frame.cracked_now))
-        text = with_frame(status_html(info, u, live.get("error", "")), frame_id)
+        text = with_frame(status_html(info, u, live.get("error", "")), frame_id, ack)
         if text != self._last.get("status"):
             self.status.content = text
             self._last["status"] = text

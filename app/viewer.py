@@ -102,7 +102,7 @@ class Viewer:
         self._sent_t = time.monotonic()
         with self.target.atomic():
             self.view.update(frame, sel)
-            self.panel.update(frame, self.sent_frames)
+            self.panel.update(frame, self.sent_frames, frame.spec.m > ack.FLOW_INTERFACES)
 
     def on_ack(self, k: int) -> None:
         """The page has drawn frame k: send the frame that waits, if any."""
