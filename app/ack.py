@@ -29,14 +29,21 @@ ACK_TIMEOUT_S = 1.0  # a frame not acknowledged by then no longer holds the next
 #: never shown (traced), and a Pause waited behind it (fuller_large, 21:59, load 7-8: Pause on
 #: screen 0.67 / 0.46 s with one, 0.91 / 0.72 s with two; updates 1.6 / 1.8 against 1.6 / 2.2)
 IN_FLIGHT = 1
+#: paced (the page reports its canvas frame time with each acknowledgement): a further frame
+#: goes out one page frame after the last, while fewer than this are unacknowledged, so that
+#: about one frame arrives per canvas frame instead of one per acknowledgement's round trip
+#: (3-5 canvas frames); whatever the page holds at an animation frame it applies at once, so
+#: these never delay a Pause by more than the frame being drawn. fuller_large at 20 events/s
+#: (measure large, load 2-4): 3.8-5.4 updates shown per second with 3, 5.7-5.8 with 5; 1.7-2.2
+#: with one frame in flight and no pacing
+PACED_AHEAD = 5
 #: only a specimen with more interfaces than this gets flow control: a small specimen's frames
 #: are small, viser draws only the newest of those a page holds, and the acknowledgement's round
 #: trip cost the paper scene a third of its updates (7.7 -> 5.2 /s at load 2, docs/explorer.md)
 FLOW_INTERFACES = LARGE_INTERFACES  # (the same "large" as the view's meshes and short cracks)
 FRAME_ATTR = "data-rigidint-frame"
 #: marks a frame the server wants acknowledged (a large specimen's): the page acknowledges no
-#: other, so a small specimen's page types nothing (the paper scene showed 15-19 updates a
-#: second acknowledging each frame and 18-20 without, measure browser)
+#: other, so a small specimen's page types nothing
 ACK_ATTR = "data-rigidint-ack"
 HOLD_MS = 150  # no acknowledgement this soon after the user touched the page (see _JS)
 THROTTLE_MS = 50  # viser's page sends at most one GUI message per this, holding the rest
@@ -74,6 +81,23 @@ document.addEventListener('pointermove',
 // acknowledgement comes: every acknowledgement went out a frame late. So an acknowledgement is
 // typed GAP_MS after its frame's status came (and after the previous one): the throttle's
 // timer, set no later than that, falls due first and runs first, and this one goes out at once.
+// the page's canvas frame time: the median gap of the last animation frames while frames come
+// (viser draws continuously then; this loop draws nothing and stops 0.6 s after the last one)
+const gaps = []; let prev = null, until = 0, looping = false;
+const tick = (t) => {
+  if (prev !== null) { gaps.push(t - prev); if (gaps.length > 8) gaps.shift(); }
+  prev = t;
+  if (performance.now() < until) requestAnimationFrame(tick);
+  else { looping = false; prev = null; }
+};
+const watch = () => {
+  until = performance.now() + 600;
+  if (!looping) { looping = true; requestAnimationFrame(tick); }
+};
+const frameMs = () => {
+  if (gaps.length < 3) return 0;
+  const s = [...gaps].sort((a, b) => a - b); return Math.round(s[s.length >> 1]);
+};
 let sent = -1e9;
 const send = (id) => {
   const now = performance.now();
@@ -82,12 +106,13 @@ const send = (id) => {
   const input = find(); if (!input) return;
   const set = Object.getOwnPropertyDescriptor(Object.getPrototypeOf(input), 'value').set;
   sent = now;
-  set.call(input, id); input.dispatchEvent(new Event('input', {bubbles: true}));
+  set.call(input, id + ':' + frameMs()); input.dispatchEvent(new Event('input', {bubbles: true}));
 };
 new MutationObserver(() => {
   const s = document.querySelector('[%(attr)s]'); if (!s) return;
   const id = s.getAttribute('%(attr)s'); if (id === last) return; last = id;
   if (!s.hasAttribute('%(ack)s')) return;
+  watch();
   setTimeout(() => { if (id === last) send(id); }, %(gap)d);
 }).observe(document.body, {childList: true, subtree: true});
 find();
@@ -116,10 +141,15 @@ def with_frame(status: str, frame_id: int, ack: bool = True) -> str:
     return f'<div {FRAME_ATTR}="{frame_id}"{asks}>{status}</div>'
 
 
-def parse_ack(value: object) -> int | None:
-    """The frame number a page acknowledged, or None for anything else."""
+def parse_ack(value: object) -> tuple[int, float] | None:
+    """(frame number, the page's canvas frame time in s, 0 if not known) of an
+    acknowledgement ``"k"`` or ``"k:ms"``, or None for anything else."""
+    k_text, _, ms_text = str(value).partition(":")
     try:
-        k = int(str(value))
+        k = int(k_text)
+        ms = float(ms_text) if ms_text else 0.0
     except ValueError:
         return None
-    return k if k >= 0 else None
+    if k < 0 or not (0.0 <= ms <= 1e4):  # (NaN fails too)
+        return None
+    return k, ms / 1000.0

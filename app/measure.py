@@ -277,7 +277,7 @@ def measure_browser(changes: int) -> None:
         server.stop()
 
 
-def measure_large(scene: str) -> None:
+def measure_large(scene: str, speed: float | None = None) -> None:
     from playwright.sync_api import sync_playwright
 
     t0 = time.perf_counter()
@@ -304,13 +304,15 @@ def measure_large(scene: str) -> None:
                     break
             print(f"  first picture {first:.1f} s after the page was asked for")
             page.evaluate(WATCH)
-            v.session.set_speed(0)
+            if speed is not None:  # (else the explorer's default, what Run plays)
+                v.session.set_speed(speed)
+            print(f"  running at {v.session.speed:g} events/s (0: as fast as the solver goes)")
             acks: list[tuple[float, int]] = []  # (time, frame) of the page's acknowledgements
             on_ack = v.on_ack
 
-            def record(k: int) -> None:
+            def record(k: int, frame_s: float = 0.0) -> None:
                 acks.append((time.perf_counter(), k))
-                on_ack(k)
+                on_ack(k, frame_s)
 
             v.on_ack = record
             page.get_by_role("button", name="Run", exact=True).click()
@@ -344,7 +346,10 @@ def measure_large(scene: str) -> None:
             times = page.evaluate("() => window.__times")
             run = [t for t in times if t < tp]
             rate = (len(run) - 1) / ((run[-1] - run[0]) / 1000) if len(run) > 2 else float("nan")
-            print(f"  running: {rate:.1f} distinct updates shown per second")
+            print(
+                f"  running: {rate:.1f} distinct updates shown per second (the page's canvas "
+                f"frame: {1e3 * v.page_frame_s:.0f} ms, {v.skipped} frames skipped at the server)"
+            )
             print(
                 f"  Pause clicked -> 'paused' on screen (status + 2 animation frames): "
                 f"{(t_pause - t_clicked) / 1000:.2f} s (the page's time stamps)"
@@ -448,6 +453,13 @@ def main(argv: list[str] | None = None) -> int:
     b.add_argument("--changes", type=int, default=20)
     lg = sub.add_parser("large", help="a large scene in the browser")
     lg.add_argument("scene", nargs="?", default="fuller_large")
+    lg.add_argument(
+        "--speed",
+        type=float,
+        default=None,
+        help="events/s while running (0: as fast as it "
+        "goes; default: the explorer's default speed)",
+    )
     r = sub.add_parser("render", help="canvas frames per second, layers shown or hidden")
     r.add_argument("scene", nargs="?", default=None)
     r.add_argument("--event", type=int, default=20, help="the event shown (default 20)")
@@ -460,7 +472,7 @@ def main(argv: list[str] | None = None) -> int:
     elif args.what == "render":
         measure_render(args.scene, args.event, not args.no_lights)
     else:
-        measure_large(args.scene)
+        measure_large(args.scene, args.speed)
     return 0
 
 

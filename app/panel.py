@@ -280,9 +280,9 @@ class Panel:
 
         @self.ack.on_update
         def _(e) -> None:
-            k = parse_ack(received(self.ack, e))
-            if k is not None:
-                v.on_ack(k)
+            got = parse_ack(received(self.ack, e))
+            if got is not None:
+                v.on_ack(*got)
 
         self.run.on_click(allowed(s.run))
         self.pause.on_click(allowed(s.pause))

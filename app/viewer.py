@@ -11,7 +11,7 @@ from collections.abc import Callable
 import viser
 
 from . import ack
-from .ack import ACK_TIMEOUT_S, IN_FLIGHT
+from .ack import ACK_TIMEOUT_S, IN_FLIGHT, PACED_AHEAD
 from .inspect import Pick, describe, pick
 from .panel import Panel
 from .session import Frame, Session
@@ -44,6 +44,7 @@ class Viewer:
         self.sent_frames = 0
         self.acked = -1  # -1: this page never acknowledged (no script): every frame is sent
         self._sent_t = 0.0
+        self.page_frame_s = 0.0  # the page's canvas frame time, as its acknowledgements say
         self._waiting: Frame | None = None
         self._asked: tuple[int, bool] | None = None  # (generation, running) of the last sent
         self._timer: threading.Timer | None = None
@@ -66,14 +67,11 @@ class Viewer:
             # at once: the page draws the newest of the frames it holds, so it costs no backlog
             asked = (frame.generation, bool(frame.info.get("running")))
             small = frame.spec.m <= ack.FLOW_INTERFACES
-            if self._in_flight() and asked == self._asked and not small:
+            if not self._may_send() and asked == self._asked and not small:
                 if self._waiting is not None:
                     self.skipped += 1
                 self._waiting = frame
-                if self._timer is None:
-                    self._timer = threading.Timer(ACK_TIMEOUT_S, self._flush)
-                    self._timer.daemon = True
-                    self._timer.start()
+                self._arm()
                 return
             self._send(frame)
 
@@ -83,14 +81,29 @@ class Viewer:
         with self._lock:
             return self._waiting is None
 
-    def _in_flight(self) -> bool:
-        """IN_FLIGHT frames were sent that the page has not acknowledged yet (and not for too
-        long)."""
+    def _may_send(self) -> bool:
+        """Whether a frame may go now: the page never acknowledged (no script), fewer than
+        IN_FLIGHT frames are unacknowledged, the last went out ACK_TIMEOUT_S ago, or (paced)
+        fewer than PACED_AHEAD are and the last went out a page frame ago."""
+        ahead = self.sent_frames - self.acked
+        since = time.monotonic() - self._sent_t
         return (
-            self.acked >= 0
-            and self.sent_frames - self.acked >= IN_FLIGHT
-            and time.monotonic() - self._sent_t < ACK_TIMEOUT_S
+            self.acked < 0
+            or ahead < IN_FLIGHT
+            or since >= ACK_TIMEOUT_S
+            or (0 < self.page_frame_s <= since and ahead < PACED_AHEAD)
         )
+
+    def _arm(self) -> None:  # (holding self._lock)
+        """A timer for when the waiting frame may go without an acknowledgement."""
+        paced = 0 < self.page_frame_s and self.sent_frames - self.acked < PACED_AHEAD
+        wait = self.page_frame_s if paced else ACK_TIMEOUT_S
+        if self._timer is not None:
+            self._timer.cancel()
+        delay = max(0.0, self._sent_t + wait - time.monotonic()) + 1e-3
+        self._timer = threading.Timer(delay, self._flush)
+        self._timer.daemon = True
+        self._timer.start()
 
     def _send(self, frame: Frame) -> None:  # (holding self._lock)
         self._waiting = None
@@ -104,23 +117,27 @@ class Viewer:
             self.view.update(frame, sel)
             self.panel.update(frame, self.sent_frames, frame.spec.m > ack.FLOW_INTERFACES)
 
-    def on_ack(self, k: int) -> None:
-        """The page has drawn frame k: send the frame that waits, if any."""
+    def on_ack(self, k: int, frame_s: float = 0.0) -> None:
+        """The page has drawn frame k (its canvas frame takes ``frame_s``, 0: not known): send
+        the frame that waits, if it may go."""
         with self._lock:
             self.acked = max(self.acked, min(k, self.sent_frames))
-            if self._waiting is not None and not self._in_flight():
-                self._send(self._waiting)
+            if frame_s > 0:
+                self.page_frame_s = frame_s
+            if self._waiting is not None:
+                if self._may_send():
+                    self._send(self._waiting)
+                else:
+                    self._arm()
 
     def _flush(self) -> None:
         with self._lock:
             self._timer = None
             if self._waiting is not None:
-                if self._in_flight():  # sent again since: wait for that one
-                    self._timer = threading.Timer(ACK_TIMEOUT_S, self._flush)
-                    self._timer.daemon = True
-                    self._timer.start()
-                    return
-                self._send(self._waiting)
+                if self._may_send():
+                    self._send(self._waiting)
+                else:  # sent again since: wait for that one
+                    self._arm()
 
     def allowed(self, e: viser.GuiEvent | None) -> bool:
         """Whether this viewer may change the run (not when another browser locked it)."""

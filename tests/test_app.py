@@ -606,7 +606,15 @@ def test_a_page_that_acknowledges_gets_no_more_frames_than_it_draws(app, monkeyp
     assert s.wait_idle(20) and v.view.drawn["event"] == 0
     assert_true_picture(app, 0)
     assert 'data-rigidint-frame="7"' in with_frame("x", 7)
-    assert [parse_ack(x) for x in ("12", "-1", "abc", 3)] == [12, None, None, 3]
+    assert [parse_ack(x) for x in ("12", "-1", "abc", 3, "5:90", "5:nan", "5:-1")] == [
+        (12, 0.0),
+        None,
+        None,
+        (3, 0.0),
+        (5, 0.09),
+        None,
+        None,
+    ]
 
 
 def test_the_cell_mesh_keeps_the_corners_and_a_large_specimen_is_one_picture():
@@ -725,3 +733,48 @@ def test_bands_and_cracks_are_meshes_of_quads(app):
     s.reset()
     assert_true_picture(app, 0)
     assert not v.view.cracks.visible
+
+
+def test_paced_frames_go_a_page_frame_apart_and_never_too_many_ahead(app, monkeypatch):
+    """With the page's canvas frame time known (its acknowledgements carry it), a large
+    specimen's frames go out without waiting for each acknowledgement: one page frame apart at
+    least, at most PACED_AHEAD unacknowledged; without it, one in flight (IN_FLIGHT)."""
+    import rigidint_app.ack
+    from rigidint_app.ack import ACK_TIMEOUT_S, IN_FLIGHT, PACED_AHEAD
+
+    s, v = app.shared, app.viewer
+    v.acked, v.sent_frames = 10, 10 + IN_FLIGHT
+    now = time.monotonic()
+    v._sent_t, v.page_frame_s = now, 0.0
+    assert not v._may_send()  # not paced: waits for the acknowledgement
+    v.page_frame_s = 0.2
+    assert not v._may_send()  # paced, but the last frame went out under a page frame ago
+    v._sent_t = now - 0.25
+    assert v._may_send()
+    v.sent_frames = 10 + PACED_AHEAD
+    assert not v._may_send()  # PACED_AHEAD unacknowledged
+    v._sent_t = now - ACK_TIMEOUT_S - 0.01
+    assert v._may_send()  # (an overdue acknowledgement holds nothing back)
+
+    # a run: the page acknowledged frame 1 with a 0.1 s canvas frame, then nothing more
+    monkeypatch.setattr(rigidint_app.ack, "FLOW_INTERFACES", 0)  # as if it were large
+    s.reset()
+    assert s.wait_idle(20)
+    sends: list[tuple[float, int]] = []
+    send = v._send
+
+    def record(frame) -> None:
+        sends.append((time.monotonic(), v.sent_frames + 1 - v.acked))
+        send(frame)
+
+    monkeypatch.setattr(v, "_send", record)
+    v.on_ack(v.sent_frames, 0.1)
+    s.run()
+    time.sleep(ACK_TIMEOUT_S * 0.9)
+    s.pause()
+    assert s.wait_idle(20)
+    running = sends[:-1]  # (the paused frame goes at once)
+    assert len(running) >= 2  # more than one without an acknowledgement
+    assert max(ahead for _, ahead in running) <= PACED_AHEAD
+    gaps = np.diff([t for t, _ in running])
+    assert gaps.min() >= 0.1 - 2e-3
