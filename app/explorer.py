@@ -26,7 +26,7 @@ from rigidint.model.pipeline import Pipeline
 from rigidint.scene import Scene, gallery, load_scene
 
 from .guard import Guard
-from .layers import shared_cells
+from .layers import MESH_TRIANGLES, cell_classes, shared_cell_image, shared_cells
 from .page import make_server
 from .session import Session
 from .viewer import Viewer
@@ -219,7 +219,12 @@ def build_app(
     """
     scene = scene or open_scene(scene_path)
     pipeline = Pipeline()
-    shared_cells(pipeline.specimen(scene))  # (the first browser does not wait for them)
+    # what every browser draws first, built before any browser comes: the cells, and a large
+    # specimen's picture of them at event 0 (its particles: spec.kept)
+    spec = pipeline.specimen(scene)
+    cells = shared_cells(spec)
+    if len(cells.faces) > MESH_TRIANGLES:
+        shared_cell_image(cells, cell_classes(spec, spec.kept), spec)
     server.scene.set_up_direction("+y")
     server.scene.world_axes.visible = False
     server.scene.configure_environment_map(hdri=None)

@@ -159,6 +159,28 @@ IMAGE_PX = 2048  # the picture's longer side, pixels
 IMAGE_GAP = (255, 255, 255)  # between the cells: the page's white, as around the mesh's cells
 
 
+_images: dict[tuple[int, bytes], tuple[Cells, np.ndarray]] = {}
+IMAGE_CACHE = 4  # pictures of cells kept, shared by every session
+
+
+def shared_cell_image(cells: Cells, classes: np.ndarray, spec: Specimen) -> np.ndarray:
+    """``cell_image(cells, classes, spec)``, kept for every session that shows the same cells
+    in the same classes (fuller_large: 0.5 s, which a browser's first picture then does not
+    wait for; the explorer draws its scene's event 0 before any browser comes)."""
+    key = (id(cells), np.asarray(classes).astype(str).tobytes())
+    with _cells_lock:
+        hit = _images.get(key)
+    if hit is not None and hit[0] is cells:
+        return hit[1]
+    image = cell_image(cells, classes, spec)
+    image.flags.writeable = False
+    with _cells_lock:
+        while len(_images) >= IMAGE_CACHE:
+            del _images[next(iter(_images))]
+        _images[key] = (cells, image)  # (the cells kept: their id is not reused)
+    return image
+
+
 def cell_image(cells: Cells, classes: np.ndarray, spec: Specimen, px: int = IMAGE_PX) -> np.ndarray:
     """(h, w, 3) uint8 sRGB (a picture's colors reach the screen as given, unlike the mesh's
     vertex colors): the cells (shrunk as in the mesh) filled with their class'

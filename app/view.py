@@ -31,11 +31,11 @@ from .layers import (
     BAND_WIDTH,
     COLORS,
     MESH_TRIANGLES,
-    cell_image,
     cell_vertex_colors,
     crack_segments,
     frame_segments,
     lift,
+    shared_cell_image,
 )
 from .session import Frame
 
@@ -294,7 +294,7 @@ class View:
             p = frame.spec.packing
             self.cells = self.target.scene.add_image(
                 "/cells",
-                cell_image(cells, classes, frame.spec),
+                shared_cell_image(cells, classes, frame.spec),
                 p.width,
                 p.height,
                 format="png",

@@ -778,3 +778,22 @@ def test_paced_frames_go_a_page_frame_apart_and_never_too_many_ahead(app, monkey
     assert max(ahead for _, ahead in running) <= PACED_AHEAD
     gaps = np.diff([t for t, _ in running])
     assert gaps.min() >= 0.1 - 2e-3
+
+
+def test_a_picture_of_the_cells_is_drawn_once_for_every_session():
+    """shared_cell_image keeps the picture of the same cells in the same classes (the explorer
+    draws a large scene's event 0 before any browser comes; spec.kept is event 0's particles)."""
+    from rigidint_app.layers import build_cells, cell_image, shared_cell_image
+
+    sim = rigidint.Simulation(SCENE)
+    spec = sim.specimen
+    cells = build_cells(spec)
+    at0 = cell_classes(spec, sim.state(0).active)
+    assert np.array_equal(at0, cell_classes(spec, spec.kept))
+    first = shared_cell_image(cells, at0, spec)
+    assert shared_cell_image(cells, at0.copy(), spec) is first
+    assert np.array_equal(first, cell_image(cells, at0, spec))
+    active = spec.kept.copy()
+    active[np.flatnonzero(active)[:3]] = False
+    other = shared_cell_image(cells, cell_classes(spec, active), spec)
+    assert other is not first and not np.array_equal(other, first)

@@ -192,7 +192,11 @@ def check_picture(viewer) -> None:
 FIXED_DPR = "?fixedDpr=1"
 
 
-def test_first_visit_every_path_and_reset_equals_a_fresh_server(browser, servers, tmp_path):
+def test_first_visit_every_path_and_reset_equals_a_fresh_server(
+    browser, servers, tmp_path, monkeypatch
+):
+    import rigidint_app.ack
+
     srv = servers(speed=200.0)
     page, v = open_page(browser, srv, query=FIXED_DPR)
     assert page.title() == SCENE.title
@@ -209,12 +213,17 @@ def test_first_visit_every_path_and_reset_equals_a_fresh_server(browser, servers
     assert ticks.count() >= 4  # the sliders' end labels
     sizes = ticks.evaluate_all("es => es.map(e => parseFloat(getComputedStyle(e).fontSize))")
     assert min(sizes) >= 14.0, sizes
-    # the page acknowledges the frames it draws (rigidint_app.ack), and hides the box for it
-    wait_for(lambda: v.acked >= 1, 30, "an acknowledged frame")
-    assert not page.get_by_label("frame shown").is_visible()
+    # a small specimen's frames do not ask to be acknowledged: the page types nothing
+    time.sleep(0.5)
+    assert v.acked == -1
+    # a large one's do (rigidint_app.ack): the page acknowledges the frames it draws, with its
+    # canvas frame time, and hides the box for it; the rest of the paths run paced
+    monkeypatch.setattr(rigidint_app.ack, "FLOW_INTERFACES", 0)
     check_picture(v)
     step_button(page).click()
     wait_status(page, r"Event 1 of 1\b")
+    wait_for(lambda: v.acked >= 1, 30, "an acknowledged frame")
+    assert not page.get_by_label("frame shown").is_visible()
     check_picture(v)
     button(page, "Step back").click()
     wait_status(page, r"Event 0 of 1\b")
@@ -224,6 +233,7 @@ def test_first_visit_every_path_and_reset_equals_a_fresh_server(browser, servers
     n = v.session.info()["events"]
     assert f"Event {n} of {n}" in text
     check_picture(v)
+    assert 0 < v.page_frame_s < 2.0  # (the page's canvas frame time, from its acknowledgements)
     gen = v.session.info()["generation"]
     button(page, "Run").click()  # at the end: replays from event 0
     wait_for(lambda: v.session.info()["generation"] > gen, 30, "the replay")
