@@ -21,9 +21,11 @@ from pathlib import Path
 
 import viser
 
+from rigidint import Simulation
 from rigidint.errors import RigidintError
 from rigidint.model.pipeline import Pipeline
 from rigidint.scene import Scene, gallery, load_scene
+from rigidint.solve.engine import State
 
 from .guard import Guard
 from .layers import MESH_TRIANGLES, cell_classes, shared_cell_image, shared_cells
@@ -36,6 +38,7 @@ from .viewer import Viewer
 DEFAULT_SCENE = "paper1987_grips"
 FALLBACK_SCENE = "paper1987"
 MODES = ("private", "shared")
+SPARE_AFTER_S = 5.0  # s after a session took the spare simulation, the next one is built
 
 
 def default_scene_name() -> str:
@@ -76,6 +79,12 @@ class App:
         self._kw = dict(autorun=autorun, speed=speed, fps=fps)
         self._pipeline = pipeline  # built once: every new session starts from its stages
         self._lock = threading.Lock()
+        # a simulation of the scene at event 0, ready for the next session (see _make_spare)
+        self._spare: tuple[Pipeline, Simulation, State] | None = None
+        self._refill: threading.Timer | None = None
+        self._closed = False
+        if pipeline is not None:
+            self._make_spare()
         self.viewers: dict[int | None, Viewer] = {}
         self.sessions: dict[int | None, Session] = {}  # by client id (private) or None (shared)
         self.lock_owner: int | None = None
@@ -87,13 +96,50 @@ class App:
         server.on_client_connect(self._on_connect)
         server.on_client_disconnect(self._on_disconnect)
 
+    def _pipeline_copy(self) -> Pipeline:
+        p = self._pipeline
+        assert p is not None
+        return dataclasses.replace(
+            p, _params=dict(p._params), runs=dict(p.runs), timings=dict(p.timings)
+        )
+
+    def _make_spare(self) -> None:
+        """Build the scene's simulation and its state at event 0 for the next session, so that a
+        browser's first picture does not wait for them (fuller_large: the engine 1.5 s, the
+        state 0.6 s of a first picture of 5.5 s). A scene that fails here fails in the session
+        too, which reports it."""
+        with self._lock:
+            self._refill = None
+            if self._closed or self._spare is not None:
+                return
+        try:
+            pipe = self._pipeline_copy()
+            sim = Simulation(self.scene, pipeline=pipe)
+            spare = (pipe, sim, sim.state(0))
+        except Exception:  # (the session builds it again and says why)
+            return
+        with self._lock:
+            if self._spare is None:
+                self._spare = spare
+
+    def _take_spare(self) -> tuple[Pipeline, Simulation, State] | None:
+        """The spare simulation (None if there is none); another is built SPARE_AFTER_S later
+        (not at once: the browser that took this one is drawing its first picture)."""
+        with self._lock:
+            spare, self._spare = self._spare, None
+            if self._pipeline is not None and not self._closed and self._refill is None:
+                self._refill = threading.Timer(SPARE_AFTER_S, self._make_spare)
+                self._refill.daemon = True
+                self._refill.start()
+        return spare
+
     def _new_session(self) -> Session:
-        s = Session(self.scene, **self._kw)  # type: ignore[arg-type]
-        if self._pipeline is not None:
-            p = self._pipeline
-            s.pipeline = dataclasses.replace(
-                p, _params=dict(p._params), runs=dict(p.runs), timings=dict(p.timings)
-            )
+        spare = self._take_spare()
+        s = Session(self.scene, ready=spare[1:] if spare else None, **self._kw)  # type: ignore[arg-type]
+        if spare is not None:
+            s.pipeline = spare[0]
+        elif self._pipeline is not None:
+            s.pipeline = self._pipeline_copy()
         return s.start()
 
     # -- browsers ------------------------------------------------------------------------------
@@ -193,6 +239,9 @@ class App:
     def close(self) -> None:
         """Stop every session (the caller owns the server)."""
         with self._lock:
+            self._closed = True
+            if self._refill is not None:
+                self._refill.cancel()
             sessions = {id(s): s for s in self.sessions.values()}
             if self.shared is not None:
                 sessions[id(self.shared)] = self.shared

@@ -35,6 +35,8 @@ from .browser import launch
 from .explorer import build_app
 from .page import make_server
 
+CELL_RGB = (211, 202, 180)  # a particle's colour on screen (the cells' "particle" class)
+
 WATCH = """() => {
   // the status (not a scene description that counts interfaces too) is an element whose
   // content is replaced on each update, marked with the frame's number: watch its holder
@@ -206,8 +208,38 @@ def _status_box(page):
     return page.locator("p").filter(has_text=re.compile(r"Event \d+ of \d+")).first
 
 
-def _page(pw, tmp, url: str, timeout: float = 60000):
+#: the page's own time stamp (ms after navigation start) of its first canvas that shows the
+#: cells' colour over 5 % of it: a 64 x 64 copy of the canvas, checked every 50 ms (the
+#: screenshots Playwright takes to poll the canvas cost the page 0.3-0.5 s each here)
+FIRST_PICTURE = (
+    """(() => {
+  const small = document.createElement('canvas'); small.width = 64; small.height = 64;
+  let g = null;
+  const check = () => {
+    const c = [...document.querySelectorAll('canvas')]
+      .sort((a, b) => b.width * b.height - a.width * a.height)[0];
+    if (c && c.width > 100) {
+      g = g || small.getContext('2d', {willReadFrequently: true});
+      g.drawImage(c, 0, 0, 64, 64);
+      const d = g.getImageData(0, 0, 64, 64).data; let n = 0;
+      for (let i = 0; i < d.length; i += 4)
+        if (Math.abs(d[i] - R) < 30 && Math.abs(d[i + 1] - G) < 30
+            && Math.abs(d[i + 2] - B) < 30) n++;
+      if (n / 4096 > 0.05) { window.__firstPicture = performance.now(); return; }
+    }
+    setTimeout(check, 50);
+  };
+  setTimeout(check, 50);
+})();""".replace("- R)", f"- {CELL_RGB[0]})")
+    .replace("- G)", f"- {CELL_RGB[1]})")
+    .replace("- B)", f"- {CELL_RGB[2]})")
+)
+
+
+def _page(pw, tmp, url: str, timeout: float = 60000, first_picture: bool = False):
     ctx = launch(pw, tmp)
+    if first_picture:
+        ctx.add_init_script(FIRST_PICTURE)
     page = ctx.pages[0] if ctx.pages else ctx.new_page()
     t0 = time.perf_counter()
     page.goto(url)
@@ -286,7 +318,9 @@ def measure_large(scene: str, speed: float | None = None) -> None:
     print(f"{scene}: built in {time.perf_counter() - t0:.1f} s")
     try:
         with sync_playwright() as pw, tempfile.TemporaryDirectory() as tmp:
-            ctx, page, t0 = _page(pw, tmp, f"http://127.0.0.1:{server.get_port()}", 120000)
+            ctx, page, t0 = _page(
+                pw, tmp, f"http://127.0.0.1:{server.get_port()}", 120000, first_picture=True
+            )
             page.wait_for_function(
                 """() => [...document.querySelectorAll('p')].some(
                     e => /Event 0 of/.test(e.innerText))""",
@@ -299,10 +333,15 @@ def measure_large(scene: str, speed: float | None = None) -> None:
             end = time.perf_counter() + 60
             while time.perf_counter() < end:
                 img = _canvas(page)
-                if ((abs(img - [211, 202, 180]).max(axis=-1) < 30).mean()) > 0.05:
+                if ((abs(img - CELL_RGB).max(axis=-1) < 30).mean()) > 0.05:
                     first = time.perf_counter() - t0
                     break
-            print(f"  first picture {first:.1f} s after the page was asked for")
+            page.wait_for_function("() => window.__firstPicture !== undefined", timeout=60000)
+            own = page.evaluate("() => window.__firstPicture") / 1000
+            print(
+                f"  first picture {own:.1f} s after the page was asked for (the page's time "
+                f"stamp; {first:.1f} s polling its canvas with screenshots)"
+            )
             page.evaluate(WATCH)
             if speed is not None:  # (else the explorer's default, what Run plays)
                 v.session.set_speed(speed)

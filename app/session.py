@@ -99,7 +99,10 @@ class Session:
         fps: float = 30.0,
         speed: float = 20.0,
         autorun: bool = False,
+        ready: tuple[Simulation, State] | None = None,
     ):
+        """``ready``: ``scene``'s simulation and its state at event 0, already built (with
+        this session's ``pipeline``, set by the caller), to start from instead of building."""
         self.fps = fps  # frames per second at most (small specimens)
         self.frame_fps = fps  # this specimen's: fewer for a large one (see frame_rate)
         self._cv = threading.Condition()
@@ -129,6 +132,7 @@ class Session:
         self._ghosts: list[Ghost] = []
         self._generation = 0
         self._last_state: tuple[Simulation, int, State] | None = None
+        self._ready = ready
         self._thread = threading.Thread(target=self._loop, name="rigidint-session", daemon=True)
 
     def start(self) -> Session:
@@ -398,6 +402,14 @@ class Session:
             self._shown = None if shown == n and not back else shown
 
     def _build(self, scene: Scene) -> bool:
+        ready, self._ready = self._ready, None
+        if ready is not None and ready[0].scene is scene and not ready[0].engine.history:
+            sim = ready[0]
+            with self._cv:
+                self._scene, self._error = scene, ""
+            self._set(sim)
+            self._last_state = (sim, 0, ready[1])  # (the first frame's state: see _draw)
+            return True
         try:
             sim = Simulation(scene, pipeline=self.pipeline)
         except Exception as e:  # RigidintError, or a solver bug: it must not kill the worker

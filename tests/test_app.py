@@ -10,6 +10,7 @@ import subprocess
 import sys
 import time
 import xml.etree.ElementTree as ET
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -797,3 +798,45 @@ def test_a_picture_of_the_cells_is_drawn_once_for_every_session():
     active[np.flatnonzero(active)[:3]] = False
     other = shared_cell_image(cells, cell_classes(spec, active), spec)
     assert other is not first and not np.array_equal(other, first)
+
+
+def test_a_new_session_starts_from_a_simulation_built_before_it_came(monkeypatch):
+    """build_app builds the scene's simulation and its event-0 state once (the spare); the
+    first session takes it instead of building (its first frame then solves nothing), the
+    spare is built again later, and a session started from it runs the same events as one
+    that built its own."""
+    from rigidint_app import explorer as explorer_mod
+
+    monkeypatch.setattr(explorer_mod, "SPARE_AFTER_S", 0.05)
+    built: list[object] = []
+    real = explorer_mod.Simulation
+
+    def counting(*args, **kwargs):
+        built.append(args[0])
+        return real(*args, **kwargs)
+
+    server = make_server("127.0.0.1", 0)
+    app = build_app(server)
+    try:
+        spare = app._spare
+        assert spare is not None
+        monkeypatch.setattr(explorer_mod, "Simulation", counting)
+        a = app.attach(server)
+        assert a.session.wait_idle(30)
+        assert a.session.simulation is spare[1] and a.session.pipeline is spare[0]
+        assert a.session._last_state is not None and a.session._last_state[2] is spare[2]
+        assert_true_picture(SimpleNamespace(shared=a.session, viewer=a), 0)
+        end = time.monotonic() + 20
+        while app._spare is None and time.monotonic() < end:  # built again, for the next one
+            time.sleep(0.05)
+        assert app._spare is not None and app._spare[1] is not spare[1]
+        assert built == [app.scene]
+        a.session.step(5)
+        assert a.session.wait_idle(30)
+        own = real(app.scene)
+        for _ in range(5):
+            own.step()
+        assert [e.cracked for e in a.session.history()] == [e.cracked for e in own.events]
+    finally:
+        app.close()
+        server.stop()
