@@ -435,7 +435,15 @@ def measure_render(scene: str | None, event: int = 20, lights: bool = True) -> N
                 f"{scene or 'default scene'} at event {event} ({cells} cell mesh triangles)"
                 + ("" if lights else ", viser's default lights off")
             )
-            for config in ("all", "no cells", "no bands", "no cracks", "only cells", "nothing"):
+            for config in (
+                "all",
+                "no cells",
+                "no bands",
+                "no cracks",
+                "no frame",
+                "only cells",
+                "nothing",
+            ):
                 for name, hs in layers.items():
                     on = (
                         config == "all"

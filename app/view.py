@@ -41,16 +41,15 @@ from .session import Frame
 
 Z_BANDS, Z_CRACKS, Z_NOW, Z_SEL, Z_FRAME = 0.02, 0.03, 0.035, 0.038, 0.04
 CRACK_CHUNK = 24  # cracks per frozen chunk node
-CRACK_WIDTH = 2.0  # screen pixels
-_EMPTY = np.zeros((1, 2, 3), np.float32)  # a degenerate stand-in for an empty layer
+CRACK_WIDTH = 2.0  # screen pixels (at the fitted zoom, as every width here)
+NOW_WIDTH = 7.0  # the interfaces cracking at the shown event
+SEL_WIDTH = 4.0  # the selection's outline
+FRAME_WIDTH = 5.0  # supports, loaded edges, the notch
+OUTLINE_WIDTH = 1.2  # the specimen's outline
+OUTLINE_RGB = (150, 150, 150)
+WIDTH_TOLERANCE = 0.05  # a fitted zoom this much finer or coarser sends the quads again
 FIT_MARGIN = 1.06  # the fitted camera shows this much more than the specimen
 CAMERA_DISTANCE = 200.0  # in: looking straight down from far away (no orthographic camera)
-
-
-def _rgb(name: str) -> np.ndarray:
-    # measured with viser 1.1.1 + Chromium: line colors reach the screen as given (sRGB), unlike
-    # the vertex colors of a GLB, which glTF defines as linear (see layers.cell_vertex_colors)
-    return np.array(COLORS[name], np.uint8)
 
 
 NARROW_PX = 600  # a window narrower than this gets viser's bottom sheet over its lower part
@@ -82,6 +81,7 @@ class View:
         self._aspect: float | None = None
         self.cells: viser.GlbHandle | viser.ImageHandle | None = None
         self._world_px: float | None = None  # specimen units (in) per screen pixel, when fitted
+        self.widths_changed = False  # (set by on_camera: the viewer then redraws)
         self.bands: list = []
         self.cracks = None
         self._chunks: list = []  # frozen crack chunk nodes
@@ -89,22 +89,8 @@ class View:
         # the meshes' light: an ambient light of intensity pi shows a mesh's color as given
         # (three.js: ambient irradiance times albedo / pi; viser's default lights are off)
         sc.add_light_ambient("/light/ambient", intensity=math.pi)
-        self.now = sc.add_line_segments(
-            "/highlight/now",
-            _EMPTY,
-            np.array(COLORS["now"], np.uint8),
-            thickness=7.0,
-            thickness_units="screen",
-            visible=False,
-        )
-        self.selection = sc.add_line_segments(
-            "/highlight/selection",
-            _EMPTY,
-            np.array(COLORS["selection"], np.uint8),
-            thickness=4.0,
-            thickness_units="screen",
-            visible=False,
-        )
+        self.now = self._layer("/highlight/now", "now", NOW_WIDTH, z=Z_NOW)
+        self.selection = self._layer("/highlight/selection", "selection", SEL_WIDTH, z=Z_SEL)
         self._frozen = np.zeros(0, np.int64)  # interface ids drawn by the frozen chunks
         self._tail: np.ndarray | None = None  # None: the tail node's content is unknown
         self._crack_spec: object | None = None
@@ -143,9 +129,16 @@ class View:
         self._tail = None
         self._lines_key = [None] * 3
 
-    def _layer(self, name: str, color: str, px: float, seg: np.ndarray | None = None, z=0.0):
+    def _layer(
+        self,
+        name: str,
+        color: str | tuple[int, int, int],
+        px: float,
+        seg: np.ndarray | None = None,
+        z=0.0,
+    ):
         """A new node of ``seg`` ((n, 2, 2), in; None: empty and hidden), ``px`` screen pixels
-        wide."""
+        wide at the fitted zoom, in ``color`` (a name in COLORS, or sRGB)."""
         sc = self.target.scene
         seg = np.zeros((0, 2, 2)) if seg is None else seg
         shown = len(seg) > 0
@@ -154,7 +147,7 @@ class View:
             name,
             v,
             f,
-            color=COLORS[color],
+            color=COLORS[color] if isinstance(color, str) else color,
             material="toon3",
             side="double",
             cast_shadow=False,
@@ -194,36 +187,19 @@ class View:
         if key == self._frame_key:
             return
         self._frame_key = key
-        sc = self.target.scene
-        fs = frame_segments(spec)
-        self.frame_nodes = []
-        self.frame_nodes.append(
-            sc.add_line_segments(
-                "/frame/outline",
-                lift(fs["outline"], Z_FRAME),
-                np.array((150, 150, 150), np.uint8),
-                thickness=1.0,
-                thickness_units="screen",
-            )
-        )
-        for name in ("support", "load", "notch"):
-            seg = fs[name]
-            self.frame_nodes.append(
-                sc.add_line_segments(
-                    f"/frame/{name}",
-                    lift(seg, Z_FRAME) if len(seg) else _EMPTY,
-                    _rgb(name),
-                    thickness=5.0,
-                    thickness_units="screen",
-                    visible=bool(len(seg)),
-                )
-            )
-        W, H = p.width, p.height
-        self.sent["frame"] += 1
-        new_size = (W, H)
-        if new_size != self._size:
+        new_size = (p.width, p.height)
+        if new_size != self._size:  # (first: the widths below are pixels at the fitted zoom)
             self._size = new_size
             self.fit_camera()
+        fs = frame_segments(spec)
+        self.frame_nodes = [
+            self._layer("/frame/outline", OUTLINE_RGB, OUTLINE_WIDTH, fs["outline"], Z_FRAME)
+        ]
+        for name in ("support", "load", "notch"):
+            self.frame_nodes.append(
+                self._layer(f"/frame/{name}", name, FRAME_WIDTH, fs[name], Z_FRAME)
+            )
+        self.sent["frame"] += 1
 
     def fit_camera(self) -> None:
         """Look straight down at the whole specimen, fitted to this browser's window (its
@@ -267,7 +243,19 @@ class View:
         except AssertionError:
             return
         if self._aspect is None or abs(aspect - self._aspect) > 1e-3 * self._aspect:
+            before = self.world_px
             self.fit_camera()
+            if abs(self.world_px - before) > WIDTH_TOLERANCE * before:
+                self._widths_changed()
+
+    def _widths_changed(self) -> None:
+        """The fitted zoom changed: every layer of quads is sent again at its widths (with the
+        next frame: the viewer asks for it)."""
+        for h in [*self.bands, *self._chunks, *([self.cracks] if self.cracks else [])]:
+            h.remove()
+        self._make_layers()
+        self._frame_key = self._now_key = self._sel_key = None
+        self.widths_changed = True
 
     def _clickable(self, handle) -> None:
         if self._on_click is None:
@@ -366,9 +354,8 @@ class View:
         if key == self._now_key:
             return
         self._now_key = key
-        if len(ids):
-            self.now.points = lift(chord_ends(frame.spec, ids), Z_NOW)
-        self.now.visible = bool(len(ids))
+        seg = chord_ends(frame.spec, ids) if len(ids) else np.zeros((0, 2, 2))
+        self._set(self.now, seg, Z_NOW, NOW_WIDTH)
 
     def _update_selection(self, frame: Frame, sel: Pick | None) -> None:
         key = (id(frame.spec), sel)
@@ -377,7 +364,7 @@ class View:
         self._sel_key = key
         spec = frame.spec
         if sel is None:
-            self.selection.visible = False
+            self._set(self.selection, np.zeros((0, 2, 2)), Z_SEL, SEL_WIDTH)
             return
         if sel.kind == "interface":
             seg = chord_ends(spec, np.array([sel.id]))
@@ -387,8 +374,7 @@ class View:
                 c, r = spec.packing.x[sel.id], spec.packing.r[sel.id]
                 poly = c + r * np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], float)
             seg = np.stack([poly, np.roll(poly, -1, axis=0)], axis=1)
-        self.selection.points = lift(seg, Z_SEL)
-        self.selection.visible = True
+        self._set(self.selection, seg, Z_SEL, SEL_WIDTH)
 
 
 def quads(seg: np.ndarray, width: float, z: float) -> tuple[np.ndarray, np.ndarray]:

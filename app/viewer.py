@@ -52,7 +52,7 @@ class Viewer:
         self.view = View(target, on_click=self.click)
         self.panel = Panel(self)
         if isinstance(target, viser.ClientHandle):
-            target.camera.on_update(lambda _: self.view.on_camera())
+            target.camera.on_update(lambda _: self._on_camera())
         session.add_viewer(self.on_frame)
 
     @property
@@ -183,6 +183,12 @@ class Viewer:
     def set_units(self, u: Units) -> None:
         self.units = u
         self.redraw()
+
+    def _on_camera(self) -> None:
+        self.view.on_camera()
+        if self.view.widths_changed:  # the window's new shape: the quads at their new widths
+            self.view.widths_changed = False
+            self.redraw()
 
     def redraw(self) -> None:
         frame = self.session.last_frame
