@@ -66,13 +66,9 @@ def _heap_pop(hx, hy, hi, size):
 
 
 @njit(cache=True)
-def _fits(p, rr, ctx):
-    """Smallest-x valid position around disc p for radius rr: (ok, x, y). ``ctx`` holds the
-    packing's arrays and constants: (X, Y, R, head, nxt, ncx, ncy, cell, r_max, W, H, g_lo, g_hi,
-    nb, cxs, cys)."""
-    X, Y, R, head, nxt, ncx, ncy, cell, r_max, W, H, g_lo, g_hi, nb, cxs, cys = ctx
-    xp, yp, rp = X[p], Y[p], R[p]
-    reach = rp + 2 * rr * (1 + g_hi) + r_max * (1 + g_hi)
+def gather(xp, yp, reach, head, nxt, ncx, ncy, cell, nb):
+    """The discs of the grid cells within ``reach`` of (xp, yp) (cells of side ``cell``, lists
+    ``head``/``nxt``), in the order of the cells, into ``nb``; returns how many."""
     k = int(math.ceil(reach / cell))
     cx0, cy0 = int(xp // cell), int(yp // cell)
     m = 0
@@ -83,6 +79,32 @@ def _fits(p, rr, ctx):
                 nb[m] = q
                 m += 1
                 q = nxt[q]
+    return m
+
+
+@njit(cache=True)
+def meet(xp, yp, rho_p, xq, yq, rho_q):
+    """Where the circles (xp, yp, rho_p) and (xq, yq, rho_q) cross: (ok, x1, y1, x2, y2)."""
+    dx, dy = xq - xp, yq - yp
+    d2 = dx * dx + dy * dy
+    d = math.sqrt(d2)
+    if not (d < rho_p + rho_q and d > abs(rho_p - rho_q)):
+        return False, 0.0, 0.0, 0.0, 0.0
+    aa = (rho_p * rho_p - rho_q * rho_q + d2) / (2 * d)
+    hh = math.sqrt(max(rho_p * rho_p - aa * aa, 0.0))
+    mx, my = xp + aa * dx / d, yp + aa * dy / d
+    return True, mx - hh * dy / d, my + hh * dx / d, mx + hh * dy / d, my - hh * dx / d
+
+
+@njit(cache=True)
+def _fits(p, rr, ctx):
+    """Smallest-x valid position around disc p for radius rr: (ok, x, y). ``ctx`` holds the
+    packing's arrays and constants: (X, Y, R, head, nxt, ncx, ncy, cell, r_max, W, H, g_lo, g_hi,
+    nb, cxs, cys)."""
+    X, Y, R, head, nxt, ncx, ncy, cell, r_max, W, H, g_lo, g_hi, nb, cxs, cys = ctx
+    xp, yp, rp = X[p], Y[p], R[p]
+    reach = rp + 2 * rr * (1 + g_hi) + r_max * (1 + g_hi)
+    m = gather(xp, yp, reach, head, nxt, ncx, ncy, cell, nb)
     rho_p = rp + rr + np.random.uniform(g_lo, g_hi) * min(rr, rp)
     nc = 0
     for a in range(m):
@@ -90,16 +112,11 @@ def _fits(p, rr, ctx):
         if q == p:
             continue
         rho_q = R[q] + rr + np.random.uniform(g_lo, g_hi) * min(rr, R[q])
-        dx, dy = X[q] - xp, Y[q] - yp
-        d2 = dx * dx + dy * dy
-        d = math.sqrt(d2)
-        if not (d < rho_p + rho_q and d > abs(rho_p - rho_q)):
+        ok, x1, y1, x2, y2 = meet(xp, yp, rho_p, X[q], Y[q], rho_q)
+        if not ok:
             continue
-        aa = (rho_p * rho_p - rho_q * rho_q + d2) / (2 * d)
-        hh = math.sqrt(max(rho_p * rho_p - aa * aa, 0.0))
-        mx, my = xp + aa * dx / d, yp + aa * dy / d
-        cxs[nc], cys[nc] = mx - hh * dy / d, my + hh * dx / d
-        cxs[nc + 1], cys[nc + 1] = mx + hh * dy / d, my - hh * dx / d
+        cxs[nc], cys[nc] = x1, y1
+        cxs[nc + 1], cys[nc + 1] = x2, y2
         nc += 2
     wall = rr * (1 + np.random.uniform(g_lo, g_hi))
     for line_y in (wall, H - wall):

@@ -41,7 +41,7 @@ import math
 import numpy as np
 from numba import njit, objmode
 
-from .front import _heap_pop, _heap_push
+from .front import _heap_pop, _heap_push, gather, meet
 
 N_BINS = 12
 
@@ -104,22 +104,26 @@ def _free(x, y, rr, m, nb, X, Y, R, g_lo):
 
 
 @njit(cache=True)
+def _consider(x, y, found, bx, by, lim, rr, m, nb, X, Y, R, W, H, g_lo):
+    """(found, bx, by) after candidate (x, y): taken if it is inside the walls' limit, before the
+    best so far (smallest x, then y) and free of the neighbours."""
+    if not (x >= lim and y >= lim and y <= H - lim and x <= W - lim):
+        return found, bx, by
+    if found and not (x < bx or (x == bx and y < by)):
+        return found, bx, by
+    if _free(x, y, rr, m, nb, X, Y, R, g_lo):
+        return True, x, y
+    return found, bx, by
+
+
+@njit(cache=True)
 def _fits(p, rr, rng, ctx):
     """``fits_around`` of packing._place: (ok, x, y). ``ctx`` holds the packing's arrays and
     constants: (X, Y, R, head, nxt, ncx, ncy, cell, r_max, W, H, g_lo, g_hi, two, nb, cand)."""
     X, Y, R, head, nxt, ncx, ncy, cell, r_max, W, H, g_lo, g_hi, two, nb, cand = ctx
     xp, yp, rp = X[p], Y[p], R[p]
     reach = rp + 2 * rr * (1 + g_hi) + r_max * (1 + g_hi)
-    k = int(math.ceil(reach / cell))
-    cx0, cy0 = int(xp // cell), int(yp // cell)
-    m = 0
-    for ix in range(max(cx0 - k, 0), min(cx0 + k, ncx - 1) + 1):
-        for iy in range(max(cy0 - k, 0), min(cy0 + k, ncy - 1) + 1):
-            q = head[ix * ncy + iy]
-            while q >= 0:
-                nb[m] = q
-                m += 1
-                q = nxt[q]
+    m = gather(xp, yp, reach, head, nxt, ncx, ncy, cell, nb)
     rho_p = rp + rr + _uniform(rng, g_lo, g_hi) * min(rr, rp)
     # circle-circle intersections: cand[0, :nc] the first of each pair, cand[1, :nc] the second
     nc = 0
@@ -129,16 +133,11 @@ def _fits(p, rr, rng, ctx):
             continue
         rq = R[q]
         rho_q = rq + rr + _uniform(rng, g_lo, g_hi) * min(rr, rq)
-        dx, dy = X[q] - xp, Y[q] - yp
-        d2 = dx * dx + dy * dy
-        d = math.sqrt(d2)
-        if not (d < rho_p + rho_q and d > abs(rho_p - rho_q)):
+        ok, x1, y1, x2, y2 = meet(xp, yp, rho_p, X[q], Y[q], rho_q)
+        if not ok:
             continue
-        aa = (rho_p * rho_p - rho_q * rho_q + d2) / (2 * d)
-        hh = math.sqrt(max(rho_p * rho_p - aa * aa, 0.0))
-        mx, my = xp + aa * dx / d, yp + aa * dy / d
-        cand[0, nc], cand[1, nc] = mx - hh * dy / d, my + hh * dx / d
-        cand[2, nc], cand[3, nc] = mx + hh * dy / d, my - hh * dx / d
+        cand[0, nc], cand[1, nc] = x1, y1
+        cand[2, nc], cand[3, nc] = x2, y2
         nc += 1
     wall = rr * (1 + _uniform(rng, g_lo, g_hi))
     lim = rr * (1 + g_lo) * (1 - 1e-12)
@@ -147,12 +146,7 @@ def _fits(p, rr, rng, ctx):
     for half in range(2):
         for c in range(nc):
             x, y = cand[2 * half, c], cand[2 * half + 1, c]
-            if not (x >= lim and y >= lim and y <= H - lim and x <= W - lim):
-                continue
-            if found and not (x < bx or (x == bx and y < by)):
-                continue
-            if _free(x, y, rr, m, nb, X, Y, R, g_lo):
-                found, bx, by = True, x, y
+            found, bx, by = _consider(x, y, found, bx, by, lim, rr, m, nb, X, Y, R, W, H, g_lo)
     for side in range(4):
         vertical = side >= 2
         line = wall if side % 2 == 0 else (W if vertical else H) - wall
@@ -167,12 +161,7 @@ def _fits(p, rr, rng, ctx):
                 x, y = line, yp + sign * s
             else:
                 x, y = xp + sign * s, line
-            if not (x >= lim and y >= lim and y <= H - lim and x <= W - lim):
-                continue
-            if found and not (x < bx or (x == bx and y < by)):
-                continue
-            if _free(x, y, rr, m, nb, X, Y, R, g_lo):
-                found, bx, by = True, x, y
+            found, bx, by = _consider(x, y, found, bx, by, lim, rr, m, nb, X, Y, R, W, H, g_lo)
     return found, bx, by
 
 
