@@ -840,3 +840,28 @@ def test_a_new_session_starts_from_a_simulation_built_before_it_came(monkeypatch
     finally:
         app.close()
         server.stop()
+
+
+def test_the_page_carries_its_script_and_viser_is_left_as_it_was(tmp_path):
+    """make_server serves viser's page with HEAD_JS at the end of its head, from a folder of its
+    own; viser's websocket server class is viser's again afterwards (a plain ViserServer
+    serves viser's own page)."""
+    import urllib.request
+
+    import viser.infra
+    from rigidint_app import page as page_mod
+
+    base = viser.infra.WebsockServer
+    html = page_mod.page_html("<html><head><title>t</title></head><body></body></html>")
+    assert html.index(page_mod.HEAD_JS) < html.index("</head>") and "<title>t</title>" in html
+    ours = make_server("127.0.0.1", 0)
+    plain = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        assert viser.infra.WebsockServer is base
+        got = urllib.request.urlopen(f"http://127.0.0.1:{ours.get_port()}", timeout=30).read()
+        theirs = urllib.request.urlopen(f"http://127.0.0.1:{plain.get_port()}", timeout=30).read()
+        assert page_mod.MARKER.encode() in got and page_mod.MARKER.encode() not in theirs
+        assert got.decode() == page_mod.page_html(page_mod.viser_page().read_text())
+    finally:
+        ours.stop()
+        plain.stop()
