@@ -12,6 +12,7 @@ import ctypes
 import os
 import sys
 import tempfile
+import threading
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -33,30 +34,69 @@ def _flush_c() -> None:
         _fflush(None)
 
 
-@contextmanager
-def quiet() -> Iterator[None]:
-    """Run the body with descriptors 1 and 2 and Python warnings captured and counted."""
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except (AttributeError, ValueError):  # pragma: no cover - a closed or odd stream
-            pass
-    _flush_c()
-    saved = [os.dup(1), os.dup(2)]
-    with tempfile.TemporaryFile() as tmp:
-        os.dup2(tmp.fileno(), 1)
-        os.dup2(tmp.fileno(), 2)
-        try:
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always")
-                yield
-        finally:
+_lock = threading.Lock()
+#: the capture in force: threads' windows overlap (the explorer's sessions build engines at once),
+#: so the first to enter points 1 and 2 at the file and the last to leave points them back; a
+#: thread restoring what another had saved left descriptor 1 pointing at a deleted file for the
+#: rest of the process (seen: every later print lost)
+_active: dict[str, Any] = {"depth": 0}
+
+
+def _enter() -> None:
+    with _lock:
+        if _active["depth"] == 0:
+            for stream in (sys.stdout, sys.stderr):
+                try:
+                    stream.flush()
+                except (AttributeError, ValueError):  # pragma: no cover - a closed or odd stream
+                    pass
             _flush_c()
+            saved = [os.dup(1), os.dup(2)]
+            tmp = tempfile.TemporaryFile()
+            os.dup2(tmp.fileno(), 1)
+            os.dup2(tmp.fileno(), 2)
+            recorder = warnings.catch_warnings(record=True)
+            caught = recorder.__enter__()
+            warnings.simplefilter("always")
+            _active.update(saved=saved, tmp=tmp, recorder=recorder, caught=caught)
+        _active["depth"] += 1
+
+
+def _leave() -> None:
+    with _lock:
+        _active["depth"] -= 1
+        if _active["depth"] > 0:
+            return
+        saved, tmp, recorder, caught = (
+            _active.pop(k) for k in ("saved", "tmp", "recorder", "caught")
+        )
+        try:
+            for stream in (sys.stdout, sys.stderr):
+                try:
+                    stream.flush()
+                except (AttributeError, ValueError):  # pragma: no cover
+                    pass
+            _flush_c()
+        finally:
             os.dup2(saved[0], 1)
             os.dup2(saved[1], 2)
             for fd in saved:
                 os.close(fd)
+            recorder.__exit__(None, None, None)
+        with tmp:
             tmp.seek(0)
             text = tmp.read().decode("utf-8", "replace")
-            CAUGHT["messages"] += sum(1 for line in text.splitlines() if line.strip())
-            CAUGHT["messages"] += len(caught)
+        CAUGHT["messages"] += sum(1 for line in text.splitlines() if line.strip())
+        CAUGHT["messages"] += len(caught)
+
+
+@contextmanager
+def quiet() -> Iterator[None]:
+    """Run the body with descriptors 1 and 2 and Python warnings captured and counted. Safe in
+    threads: overlapping bodies share one capture (what other threads print meanwhile is caught
+    with it)."""
+    _enter()
+    try:
+        yield
+    finally:
+        _leave()
