@@ -127,7 +127,8 @@ class App:
         (not at once: the browser that took this one is drawing its first picture)."""
         with self._lock:
             spare, self._spare = self._spare, None
-            if self._pipeline is not None and not self._closed and self._refill is None:
+            again = self.mode == "private" and not self._closed  # (shared: one session)
+            if again and self._pipeline is not None and self._refill is None:
                 self._refill = threading.Timer(SPARE_AFTER_S, self._make_spare)
                 self._refill.daemon = True
                 self._refill.start()
