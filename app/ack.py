@@ -40,7 +40,15 @@ PACED_AHEAD = 5
 #: only a specimen with more interfaces than this gets flow control: a small specimen's frames
 #: are small, viser draws only the newest of those a page holds, and the acknowledgement's round
 #: trip cost the paper scene a third of its updates (7.7 -> 5.2 /s at load 2, docs/explorer.md)
-FLOW_INTERFACES = LARGE_INTERFACES  # (the same "large" as the view's meshes and short cracks)
+FLOW_INTERFACES = LARGE_INTERFACES  # (the same "large" as the short cracks, layers.crack_points)
+
+
+def flow_controlled(m: int) -> bool:
+    """Whether a specimen of m interfaces gets flow control (its frames ask to be
+    acknowledged and wait for it, or are paced)."""
+    return m > FLOW_INTERFACES
+
+
 FRAME_ATTR = "data-rigidint-frame"
 #: marks a frame the server wants acknowledged (a large specimen's): the page acknowledges no
 #: other, so a small specimen's page types nothing

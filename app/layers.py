@@ -7,7 +7,9 @@ Nothing here knows about viser: the view (``app.view``) sends these arrays, the 
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -120,8 +122,25 @@ def build_cells(spec: Specimen) -> Cells:
 
 
 CELL_CACHE = 8  # specimens (packing, beta) whose cells are kept, shared by every session
-_cells: dict[tuple[int, float], tuple[object, Cells]] = {}
+IMAGE_CACHE = 4  # pictures of cells kept, shared by every session
+_cells: dict[tuple, tuple[object, Any]] = {}
+_images: dict[tuple, tuple[object, Any]] = {}
 _cells_lock = threading.Lock()
+
+
+def _shared(store: dict, limit: int, key: tuple, owner: object, build: Callable[[], Any]) -> Any:
+    """``build()``, kept in ``store`` (at most ``limit``, the oldest out first) under ``key``,
+    whose first part is ``id(owner)``: the owner is kept with it, so that its id is not reused."""
+    with _cells_lock:
+        hit = store.get(key)
+    if hit is not None and hit[0] is owner:
+        return hit[1]
+    value = build()
+    with _cells_lock:
+        while len(store) >= limit:
+            del store[next(iter(store))]
+        store[key] = (owner, value)
+    return value
 
 
 def shared_cells(spec: Specimen) -> Cells:
@@ -129,16 +148,7 @@ def shared_cells(spec: Specimen) -> Cells:
     specimen's packing and beta (fuller_large: 1.2 s at load 3, which a new browser no longer
     waits for; the explorer builds its scene's cells before any browser comes)."""
     key = (id(spec.packing), spec.network.beta)
-    with _cells_lock:
-        hit = _cells.get(key)
-    if hit is not None and hit[0] is spec.packing:
-        return hit[1]
-    cells = build_cells(spec)
-    with _cells_lock:
-        while len(_cells) >= CELL_CACHE:
-            del _cells[next(iter(_cells))]  # the oldest
-        _cells[key] = (spec.packing, cells)  # (the packing kept: its id is not reused)
-    return cells
+    return _shared(_cells, CELL_CACHE, key, spec.packing, lambda: build_cells(spec))
 
 
 def cell_classes(spec: Specimen, active: np.ndarray) -> np.ndarray:
@@ -159,26 +169,18 @@ IMAGE_PX = 2048  # the picture's longer side, pixels
 IMAGE_GAP = (255, 255, 255)  # between the cells: the page's white, as around the mesh's cells
 
 
-_images: dict[tuple[int, bytes], tuple[Cells, np.ndarray]] = {}
-IMAGE_CACHE = 4  # pictures of cells kept, shared by every session
-
-
 def shared_cell_image(cells: Cells, classes: np.ndarray, spec: Specimen) -> np.ndarray:
-    """``cell_image(cells, classes, spec)``, kept for every session that shows the same cells
-    in the same classes (fuller_large: 0.5 s, which a browser's first picture then does not
-    wait for; the explorer draws its scene's event 0 before any browser comes)."""
+    """``cell_image(cells, classes, spec)`` (read-only), kept for every session that shows the
+    same cells in the same classes (fuller_large: 0.5 s, which a browser's first picture then
+    does not wait for; the explorer draws its scene's event 0 before any browser comes)."""
+
+    def draw() -> np.ndarray:
+        image = cell_image(cells, classes, spec)
+        image.flags.writeable = False
+        return image
+
     key = (id(cells), np.asarray(classes).astype(str).tobytes())
-    with _cells_lock:
-        hit = _images.get(key)
-    if hit is not None and hit[0] is cells:
-        return hit[1]
-    image = cell_image(cells, classes, spec)
-    image.flags.writeable = False
-    with _cells_lock:
-        while len(_images) >= IMAGE_CACHE:
-            del _images[next(iter(_images))]
-        _images[key] = (cells, image)  # (the cells kept: their id is not reused)
-    return image
+    return _shared(_images, IMAGE_CACHE, key, cells, draw)
 
 
 def cell_image(cells: Cells, classes: np.ndarray, spec: Specimen, px: int = IMAGE_PX) -> np.ndarray:

@@ -212,7 +212,8 @@ def _status_box(page):
 #: cells' colour over 5 % of it: a 64 x 64 copy of the canvas, checked every 50 ms (the
 #: screenshots Playwright takes to poll the canvas cost the page 0.3-0.5 s each here)
 FIRST_PICTURE = (
-    """(() => {
+    f"const CELL_RGB = {list(CELL_RGB)};\n"
+    + """(() => {
   const small = document.createElement('canvas'); small.width = 64; small.height = 64;
   let g = null;
   const check = () => {
@@ -223,16 +224,13 @@ FIRST_PICTURE = (
       g.drawImage(c, 0, 0, 64, 64);
       const d = g.getImageData(0, 0, 64, 64).data; let n = 0;
       for (let i = 0; i < d.length; i += 4)
-        if (Math.abs(d[i] - R) < 30 && Math.abs(d[i + 1] - G) < 30
-            && Math.abs(d[i + 2] - B) < 30) n++;
+        if ([0, 1, 2].every((k) => Math.abs(d[i + k] - CELL_RGB[k]) < 30)) n++;
       if (n / 4096 > 0.05) { window.__firstPicture = performance.now(); return; }
     }
     setTimeout(check, 50);
   };
   setTimeout(check, 50);
-})();""".replace("- R)", f"- {CELL_RGB[0]})")
-    .replace("- G)", f"- {CELL_RGB[1]})")
-    .replace("- B)", f"- {CELL_RGB[2]})")
+})();"""
 )
 
 

@@ -118,8 +118,8 @@ class View:
     def _make_layers(self) -> None:
         """Make the band and crack nodes, as meshes of quads (one per segment), not viser's
         line nodes: a software-rendered browser draws a segment as a quad of a mesh about 3x
-        faster than with viser's line material, and the paper scene then shows 18 updates a
-        second instead of 14 (docs/explorer.md, "Smoothness"); on screen they look the same."""
+        faster than with viser's line material (the paper scene: 14 -> 18 updates a second in
+        that step, docs/explorer.md, "Smoothness"); on screen they look the same."""
         self.bands = [
             self._layer(f"/bands/{k}", name, BAND_WIDTH[k])
             for k, name in enumerate(("band40", "band60", "band80"))
@@ -164,11 +164,7 @@ class View:
     @staticmethod
     def segments(handle) -> int:
         """Segments a layer node draws (0 when hidden)."""
-        if not handle.visible:
-            return 0
-        if isinstance(handle, viser.MeshHandle):
-            return len(handle.faces) // 2
-        return len(handle.points)
+        return len(handle.faces) // 2 if handle.visible else 0
 
     @property
     def world_px(self) -> float:

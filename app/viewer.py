@@ -66,8 +66,8 @@ class Viewer:
             # a frame that shows what the user asked for (Pause, Run, Reset, a new specimen) goes
             # at once: the page draws the newest of the frames it holds, so it costs no backlog
             asked = (frame.generation, bool(frame.info.get("running")))
-            small = frame.spec.m <= ack.FLOW_INTERFACES
-            if not self._may_send() and asked == self._asked and not small:
+            paced = ack.flow_controlled(frame.spec.m)
+            if paced and not self._may_send() and asked == self._asked:
                 if self._waiting is not None:
                     self.skipped += 1
                 self._waiting = frame
@@ -115,7 +115,7 @@ class Viewer:
         self._sent_t = time.monotonic()
         with self.target.atomic():
             self.view.update(frame, sel)
-            self.panel.update(frame, self.sent_frames, frame.spec.m > ack.FLOW_INTERFACES)
+            self.panel.update(frame, self.sent_frames, ack.flow_controlled(frame.spec.m))
 
     def on_ack(self, k: int, frame_s: float = 0.0) -> None:
         """The page has drawn frame k (its canvas frame takes ``frame_s``, 0: not known): send
