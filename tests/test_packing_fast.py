@@ -79,17 +79,23 @@ def test_numpy_exp_fallback(seed):
     assert_same(graded(g, 8.0, 7.0), 8.0, 7.0, seed, exp_margin=1.0)
 
 
-def test_pack_runs_the_compiled_front(monkeypatch):
-    """pack() with the compiled front equals pack() with the reference."""
-    fast = [packing.pack(FULLER_PAPER, 16.41, 16.0, 0), packing.pack(PAPER, None, 16.0, 1)]
+def test_pack_runs_the_compiled_front_once_asked(monkeypatch):
+    """pack() runs the reference until use_compiled_front(), then the compiled front; the
+    packings are the same."""
+    monkeypatch.setitem(packing._compiled, "small", False)
     calls = []
+    compiled = packing._place_compiled
 
-    def reference(*args, **kw):
+    def counting(*args, **kw):
         calls.append(1)
-        return packing._place(*args, **kw)
+        return compiled(*args, **kw)
 
-    monkeypatch.setattr(packing, "_place_compiled", reference)
+    monkeypatch.setattr(packing, "_place_compiled", counting)
     slow = [packing.pack(FULLER_PAPER, 16.41, 16.0, 0), packing.pack(PAPER, None, 16.0, 1)]
+    assert calls == []
+    packing.use_compiled_front()
+    calls.clear()
+    fast = [packing.pack(FULLER_PAPER, 16.41, 16.0, 0), packing.pack(PAPER, None, 16.0, 1)]
     assert len(calls) == 2
     for a, b in zip(fast, slow, strict=True):
         assert np.array_equal(a.x, b.x) and np.array_equal(a.r, b.r) and a.width == b.width

@@ -14,8 +14,13 @@ network connected at small beta, and every gap (disc-disc and disc-wall) is at l
 times the smaller radius. Work per disc is bounded (a fixed neighborhood in a cell grid), so the
 whole packing is linear in the number of discs. Above ``COMPILED_ABOVE`` discs the same method runs
 compiled (front.py), with numba's own random stream. Up to ``COMPILED_ABOVE`` discs pack() runs
-``_place_compiled`` (small_front.py, numba): the same packing bit for bit as ``_place``, the
-pure-Python reference kept here, which tests/test_packing_fast.py compares it with.
+``_place``, in Python and numpy, or, in a process that asked for it with
+``use_compiled_front()``, ``_place_compiled`` (small_front.py, numba): the same packing bit for
+bit (tests/test_packing_fast.py), 4-5 ms instead of 150-550 ms, but importing numba and loading
+its cached code costs a process 0.3 s once (5-7 s the first time ever: compiling). A process
+that packs once (``rigidint run``: 1.44 s in all with numpy, 1.78 s with numba, medians of 5)
+is faster without it; the explorer, which packs again on every gradation, d_max, q or seed
+change, asks for it.
 """
 
 from __future__ import annotations
@@ -112,7 +117,8 @@ def pack(
             place, radii, float(W), float(height), g_lo, g_hi, int(rng.integers(2**31))
         )
     else:
-        x, y, r = _place_compiled(radii, width, height, g_lo, g_hi, rng)
+        place_small = _place_compiled if _compiled["small"] else _place
+        x, y, r = place_small(radii, width, height, g_lo, g_hi, rng)
     placed = len(r)
     fill = gradation.kind == "fuller" and gradation.aggregate_fraction is None
     # a fixed fraction near the dense one: the specimen is full when the last few discs come
@@ -239,6 +245,17 @@ class _Pool:
         return rr
 
 
+_compiled = {"small": False}  # whether pack() runs _place_compiled (see use_compiled_front)
+
+
+def use_compiled_front() -> None:
+    """From now on in this process, small packings go through the compiled front (the same
+    packings; see the module's docstring); its code is loaded (or compiled) here, not at the
+    first packing."""
+    _place_compiled(np.array([0.5, 0.4]), 4.0, 4.0, 0.02, 0.1, np.random.default_rng(0))
+    _compiled["small"] = True
+
+
 def _place_compiled(radii, width, height, g_lo, g_hi, rng, exp_margin=1e-9):
     """``_place``, compiled (small_front.py): the same x, y, r, and rng left in the same state.
     A size class whose draw falls within ``exp_margin`` of a class boundary is drawn with
@@ -267,8 +284,8 @@ def _place_compiled(radii, width, height, g_lo, g_hi, rng, exp_margin=1e-9):
 
 
 def _place(radii, width, height, g_lo, g_hi, rng):
-    """The reference advancing front in Python and numpy; pack() runs _place_compiled, which
-    gives the same packing bit for bit (tests/test_packing_fast.py)."""
+    """The reference advancing front in Python and numpy; _place_compiled gives the same
+    packing bit for bit (tests/test_packing_fast.py)."""
     n_max = len(radii)
     W = math.inf if width is None else float(width)
     H = float(height)
