@@ -9,6 +9,14 @@ without (``python -m rigidint_app.measure render``, docs/explorer.md). So on a s
 the page asks for a context without it; a GPU keeps it. ``?msaa=0`` or ``?msaa=1`` in the address
 decides instead of the renderer. The page records its choice in ``window.__rigidintMsaa``.
 
+A software renderer's frame costs about its pixels (the paper scene at event 20: 27 ms of
+SwiftShader's time per canvas frame at the window's pixel ratio, 18 ms at 0.75), and viser's own
+adaptive pixel ratio only comes down there after 2.5-5 s of slow frames (to 0.875, then its
+floor 0.75, where it stays). So on a software renderer the page starts at that floor,
+SOFTWARE_DPR, by answering viser's own ``?fixedDpr=`` question with it (unless the address
+gives one: ``?fixedDpr=1`` draws every pixel); a GPU keeps viser's adaptive ratio. The page
+records it in ``window.__rigidintDpr`` (null: viser decides).
+
 viser serves its page from a folder it names when its server starts, and has no option for
 another one (viser 1.1). ``make_server()`` makes that folder a copy of viser's with the script
 in the page, by handing viser's websocket server another folder while the ViserServer is built.
@@ -27,33 +35,49 @@ import viser
 import viser.infra
 
 MARKER = "rigidint-page"  # the script's id in the page
+#: the canvas' pixel ratio on a software renderer (unless the address gives viser's own
+#: ``?fixedDpr=``): viser's adaptive floor, where its own monitor settles after 2.5-5 s of
+#: drawing under 38 frames a second, as a software renderer draws the paper scene
+SOFTWARE_DPR = 0.75
 
 HEAD_JS = """(() => {
-const ask = new URLSearchParams(location.search).get('msaa');
-let msaa = ask !== '0';
-if (ask === null) {
-  // the renderer's name, from a throwaway context (released at once)
-  try {
-    const c = document.createElement('canvas');
-    const gl = c.getContext('webgl2') || c.getContext('webgl');
-    if (gl) {
-      const info = gl.getExtension('WEBGL_debug_renderer_info');
-      const name = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
-      msaa = !/swiftshader|llvmpipe|softpipe|software/i.test(name);
-      const lose = gl.getExtension('WEBGL_lose_context');
-      if (lose) lose.loseContext();
-    }
-  } catch (e) { msaa = true; }
-}
+const query = new URLSearchParams(location.search);
+// the renderer's name, from a throwaway context (released at once)
+let software = false;
+try {
+  const c = document.createElement('canvas');
+  const gl = c.getContext('webgl2') || c.getContext('webgl');
+  if (gl) {
+    const info = gl.getExtension('WEBGL_debug_renderer_info');
+    const name = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+    software = /swiftshader|llvmpipe|softpipe|software/i.test(name);
+    const lose = gl.getExtension('WEBGL_lose_context');
+    if (lose) lose.loseContext();
+  }
+} catch (e) { software = false; }
+const ask = query.get('msaa');
+const msaa = ask === null ? !software : ask !== '0';
 window.__rigidintMsaa = msaa;
+// the canvas' pixel ratio: viser's own ?fixedDpr= where given; on a software renderer
+// SOFTWARE_DPR (viser's adaptive floor, where it settles after a few seconds of drawing there)
+const dpr = query.get('fixedDpr') === null && software ? __SOFTWARE_DPR__ : null;
+window.__rigidintDpr = dpr;
+if (dpr !== null) {
+  const own = location.search.slice(1);
+  const get = URLSearchParams.prototype.get;
+  URLSearchParams.prototype.get = function (key) {
+    const v = get.call(this, key);
+    return v === null && key === 'fixedDpr' && this.toString() === own ? String(dpr) : v;
+  };
+}
 if (msaa) return;
-const get = HTMLCanvasElement.prototype.getContext;
+const getContext = HTMLCanvasElement.prototype.getContext;
 HTMLCanvasElement.prototype.getContext = function (type, attrs) {
   if (type === 'webgl2' || type === 'webgl')
     attrs = Object.assign({}, attrs || {}, {antialias: false});
-  return get.call(this, type, attrs);
+  return getContext.call(this, type, attrs);
 };
-})();"""
+})();""".replace("__SOFTWARE_DPR__", repr(SOFTWARE_DPR))
 
 _lock = threading.Lock()
 _root: Path | None = None

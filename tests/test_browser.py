@@ -24,7 +24,7 @@ from rigidint_app.browser import CHROMIUM, launch
 from rigidint_app.explorer import default_scene_name
 from rigidint_app.export import scene_toml
 from rigidint_app.layers import build_lines
-from rigidint_app.page import make_server
+from rigidint_app.page import SOFTWARE_DPR, make_server
 
 import rigidint
 
@@ -343,20 +343,27 @@ CONTEXT_ATTRIBUTES = """() => {
     const cs = [...document.querySelectorAll('canvas')];
     const c = cs.sort((a, b) => b.width * b.height - a.width * a.height)[0];
     const gl = c.getContext('webgl2');  // (the context viser made: attributes are ignored)
-    return {msaa: window.__rigidintMsaa, antialias: gl.getContextAttributes().antialias};
+    return {msaa: window.__rigidintMsaa, antialias: gl.getContextAttributes().antialias,
+            dpr: window.__rigidintDpr, ratio: Math.round(100 * c.width / c.clientWidth) / 100};
 }"""
 
 
-def test_a_software_renderer_draws_without_multisampling(browser, servers):
+def test_a_software_renderer_draws_without_multisampling_at_its_pixel_ratio(browser, servers):
     """The page's head script runs before viser's canvas is made: on SwiftShader (this
-    machine's headless Chromium) the WebGL context has no multisampling; ?msaa=1 keeps it."""
+    machine's headless Chromium) the WebGL context has no multisampling and the canvas is drawn
+    at SOFTWARE_DPR of the window's pixels; ?msaa=1 keeps multisampling, viser's own
+    ?fixedDpr=1 the full pixel ratio."""
     srv = servers()
     html = urllib.request.urlopen(srv.url, timeout=30).read().decode()
     assert html.index('id="rigidint-page"') < html.index("</head>")
     page, _ = open_page(browser, srv)
-    assert page.evaluate(CONTEXT_ATTRIBUTES) == {"msaa": False, "antialias": False}
+    dpr = SOFTWARE_DPR
+    want = {"msaa": False, "antialias": False, "dpr": dpr, "ratio": dpr}
+    assert page.evaluate(CONTEXT_ATTRIBUTES) == want
     forced, _ = open_page(browser, srv, query="/?msaa=1")
-    assert forced.evaluate(CONTEXT_ATTRIBUTES) == {"msaa": True, "antialias": True}
+    assert forced.evaluate(CONTEXT_ATTRIBUTES) == {**want, "msaa": True, "antialias": True}
+    full, _ = open_page(browser, srv, query="/?fixedDpr=1")
+    assert full.evaluate(CONTEXT_ATTRIBUTES) == {**want, "dpr": None, "ratio": 1.0}
 
 
 def test_private_sessions_and_a_shared_one_with_lock(browser, servers):
