@@ -195,6 +195,18 @@ def _plot_svg(frame: Frame, u: Units, x: float, y: float, w: float, h: float, fs
     )
 
 
+def resized(image: np.ndarray, side: int) -> np.ndarray:
+    """(H, W, C) uint8 scaled (Lanczos) so that its longer side is ``side`` pixels."""
+    from PIL import Image
+
+    h, w = image.shape[:2]
+    if max(h, w) == side:
+        return image
+    s = side / max(h, w)
+    im = Image.fromarray(np.ascontiguousarray(image))
+    return np.asarray(im.resize((max(1, round(w * s)), max(1, round(h * s))), Image.Resampling.LANCZOS))
+
+
 def png_bytes(image: np.ndarray) -> bytes:
     """(H, W, 3|4) uint8 -> PNG file contents."""
     import imageio.v3 as iio  # a dependency of viser

@@ -27,9 +27,15 @@ from .ack import ACK_LABEL, ack_script_html, parse_ack, with_frame
 from .exponent import exponent_script_html
 from .guard import received
 from .layers import BAND_LABELS, BAND_WIDTH, COLORS
+from .page import SOFTWARE_DPR
 from .session import MAX_SPEED, Frame
 from .units import UNITS
 from .words import EXPLAIN, status_html
+
+#: the screenshot's side (px). The page is asked for SHOT_PX / SOFTWARE_DPR: viser draws it at
+#: the page's pixel ratio (a software renderer's 0.75 would give SHOT_PX of it scaled up) and
+#: the server scales it down to SHOT_PX
+SHOT_PX = 720
 
 if TYPE_CHECKING:
     from .viewer import Viewer
@@ -353,12 +359,15 @@ class Panel:
             if e.client is None:
                 return
             try:
-                img = e.client.get_render(720, 720, transport_format="png", timeout=10.0)
+                big = round(SHOT_PX / SOFTWARE_DPR)  # (the page may draw at that pixel ratio)
+                img = e.client.get_render(big, big, transport_format="png", timeout=10.0)
             except Exception as exc:  # a client that left or cannot render
                 e.client.add_notification("Screenshot failed", str(exc), auto_close_seconds=5)
                 return
             e.client.send_file_download(
-                "rigidint_view.png", export.png_bytes(img), save_immediately=True
+                "rigidint_view.png",
+                export.png_bytes(export.resized(img, SHOT_PX)),
+                save_immediately=True,
             )
 
     def _on_update(self, handle) -> Callable[[Callable[[Any], None]], Callable[[Any], None]]:

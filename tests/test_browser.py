@@ -16,6 +16,7 @@ import time
 import urllib.request
 from pathlib import Path
 
+import imageio.v3 as iio
 import numpy as np
 import playwright.sync_api as sync_api
 import pytest
@@ -24,7 +25,9 @@ from rigidint_app.browser import CHROMIUM, launch
 from rigidint_app.explorer import default_scene_name
 from rigidint_app.export import scene_toml
 from rigidint_app.layers import build_lines
+from rigidint_app.measure import CELL_RGB
 from rigidint_app.page import SOFTWARE_DPR, make_server
+from rigidint_app.panel import SHOT_PX
 
 import rigidint
 
@@ -138,8 +141,6 @@ def wait_status(page, pattern: str, timeout: float = 20.0) -> str:
 
 def canvas_rgb(page) -> np.ndarray:
     """The largest canvas (the 3D view) as an (H, W, 3) image."""
-    import imageio.v3 as iio
-
     canvases = page.locator("canvas")
     sizes = [canvases.nth(k).evaluate("c => c.width * c.height") for k in range(canvases.count())]
     png = canvases.nth(int(np.argmax(sizes))).screenshot()
@@ -451,6 +452,27 @@ def test_save_scene_downloads_the_run_scene(browser, servers):
     saved.write(data)
     saved.close()
     assert rigidint.load_scene(saved.name).values == v.session.scene.values
+
+
+def test_the_screenshot_is_720_px_drawn_at_the_page_resolution(browser, servers):
+    """The PNG screenshot is SHOT_PX square, asked of the page at SHOT_PX / SOFTWARE_DPR (this
+    page draws at that ratio) and scaled down: sharp cell edges, not a 540 px picture blown up."""
+    srv = servers()
+    page, v = open_page(browser, srv)
+    page.get_by_text("Export").first.click()
+    with page.expect_download(timeout=30000) as dl:
+        button(page, "Screenshot (PNG)").click()
+    rgba = iio.imread(dl.value.path()).astype(float)
+    assert rgba.shape == (SHOT_PX, SHOT_PX, 4)
+    a = rgba[..., 3:] / 255.0  # (the background is transparent: the page's white behind it)
+    img = np.round(rgba[..., :3] * a + 255.0 * (1.0 - a)).astype(int)
+    cell = np.abs(img - CELL_RGB).max(axis=-1) < 12  # (measure's on-screen particle colour)
+    white = img.min(axis=-1) > 245
+    assert cell.mean() > 0.3 and white.mean() > 0.05
+    # sharp: few pixels lie between a cell's colour and the gaps' white (measured: 4.6 % of
+    # the picture; asked for 720 px, the page draws 540 and scales them up: 6.4 %)
+    between = ~cell & ~white & (np.abs(img - np.array(CELL_RGB)).max(axis=-1) < 60)
+    assert between.mean() < 0.055, between.mean()
 
 
 def test_a_token_is_needed_before_anything_shows(browser, servers):
