@@ -204,7 +204,9 @@ def resized(image: np.ndarray, side: int) -> np.ndarray:
         return image
     s = side / max(h, w)
     im = Image.fromarray(np.ascontiguousarray(image))
-    return np.asarray(im.resize((max(1, round(w * s)), max(1, round(h * s))), Image.Resampling.LANCZOS))
+    return np.asarray(
+        im.resize((max(1, round(w * s)), max(1, round(h * s))), Image.Resampling.LANCZOS)
+    )
 
 
 def png_bytes(image: np.ndarray) -> bytes:

@@ -319,3 +319,33 @@ def test_a_lone_particle_with_a_nan_radius_is_named_as_such(tmp_path):
     f.write_text("x,y,r\n1,1,nan\n")
     with pytest.raises(RigidintError, match=r"line 2: x, y, r must be finite$"):
         read_particles(f, 16.0, 16.0)
+
+
+THREADS = "import {mod}, os; print(os.environ['OPENBLAS_NUM_THREADS'], len(os.listdir('/proc/self/task')))"
+
+
+@pytest.mark.parametrize("mod", ["rigidint", "rigidint_app"])
+def test_one_blas_thread_unless_the_user_sets_it(mod):
+    """Importing rigidint (or the explorer) before numpy leaves OpenBLAS one thread: the same
+    threads as a process told OPENBLAS_NUM_THREADS=1, fewer than one told 2 (on a machine of
+    more than one core); a user's own setting stays."""
+    import os
+
+    def run(env_value: str | None) -> tuple[str, int]:
+        env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+        if env_value is not None:
+            env["OPENBLAS_NUM_THREADS"] = env_value
+        out = subprocess.run(
+            [sys.executable, "-c", THREADS.format(mod=mod)],
+            env=env,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.split()
+        return out[0], int(out[1])
+
+    default, one, two = run(None), run("1"), run("2")
+    assert default == one and default[0] == "1"
+    assert two[0] == "2"
+    if (os.cpu_count() or 1) > 1:
+        assert two[1] > one[1]
