@@ -126,21 +126,35 @@ IMAGE_CACHE = 4  # pictures of cells kept, shared by every session
 _cells: dict[tuple, tuple[object, Any]] = {}
 _images: dict[tuple, tuple[object, Any]] = {}
 _cells_lock = threading.Lock()
+_building: dict[tuple, threading.Event] = {}  # keys being built, and the event set when done
 
 
 def _shared(store: dict, limit: int, key: tuple, owner: object, build: Callable[[], Any]) -> Any:
     """``build()``, kept in ``store`` (at most ``limit``, the oldest out first) under ``key``,
-    whose first part is ``id(owner)``: the owner is kept with it, so that its id is not reused."""
-    with _cells_lock:
-        hit = store.get(key)
-    if hit is not None and hit[0] is owner:
-        return hit[1]
-    value = build()
-    with _cells_lock:
-        while len(store) >= limit:
-            del store[next(iter(store))]
-        store[key] = (owner, value)
-    return value
+    whose first part is ``id(owner)``: the owner is kept with it, so that its id is not reused.
+    One thread builds a key at a time; the others asking meanwhile wait for its value (a class
+    of 30 moving beta together built the same cells 30 times: a quarter of the server's work)."""
+    while True:
+        with _cells_lock:
+            hit = store.get(key)
+            if hit is not None and hit[0] is owner:
+                return hit[1]
+            wait = _building.get(key)
+            if wait is None:
+                done = _building[key] = threading.Event()
+                break
+        wait.wait()  # another thread builds it: then look again (built, or it failed)
+    try:
+        value = build()
+        with _cells_lock:
+            while len(store) >= limit:
+                del store[next(iter(store))]
+            store[key] = (owner, value)
+        return value
+    finally:
+        with _cells_lock:
+            del _building[key]
+        done.set()
 
 
 def shared_cells(spec: Specimen) -> Cells:

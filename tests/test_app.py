@@ -669,6 +669,39 @@ def test_the_cell_mesh_keeps_the_corners_and_a_large_specimen_is_one_picture():
     assert {"particle", "edge_particle", "left"} <= set(classes[spec.kept])
 
 
+def test_a_shared_value_asked_by_many_threads_at_once_is_built_once():
+    """Threads asking for the same key while it is built wait for it (one build, one object);
+    a build that fails leaves the key to the next one that asks."""
+    import threading
+
+    from rigidint_app.layers import _shared
+
+    owner, store, calls = object(), {}, []
+
+    def build():
+        calls.append(1)
+        time.sleep(0.2)
+        return object()
+
+    got: list[object] = []
+    threads = [
+        threading.Thread(target=lambda: got.append(_shared(store, 4, ("k",), owner, build)))
+        for _ in range(8)
+    ]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(10)
+    assert len(calls) == 1 and len(got) == 8 and all(g is got[0] for g in got)
+
+    def fail():
+        raise RuntimeError("no")
+
+    with pytest.raises(RuntimeError):
+        _shared(store, 4, ("bad",), owner, fail)
+    assert _shared(store, 4, ("bad",), owner, lambda: "built") == "built"
+
+
 def test_sessions_share_cells_and_a_redraw_of_an_event_reuses_its_state(monkeypatch):
     """Every session of a scene draws the same Cells object, built once (before any browser);
     a redraw of the shown event (a browser joining, Pause, units) does not re-solve it, and the
