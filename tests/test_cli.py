@@ -321,7 +321,10 @@ def test_a_lone_particle_with_a_nan_radius_is_named_as_such(tmp_path):
         read_particles(f, 16.0, 16.0)
 
 
-THREADS = "import {mod}, os; print(os.environ['OPENBLAS_NUM_THREADS'], len(os.listdir('/proc/self/task')))"
+THREADS = (
+    "import {mod}, os; "
+    "print(os.environ['OPENBLAS_NUM_THREADS'], len(os.listdir('/proc/self/task')))"
+)
 
 
 @pytest.mark.parametrize("mod", ["rigidint", "rigidint_app"])
