@@ -63,7 +63,7 @@ window.__rigidintMsaa = msaa;
 const dpr = query.get('fixedDpr') === null && software ? __SOFTWARE_DPR__ : null;
 window.__rigidintDpr = dpr;
 if (dpr !== null) {
-  const own = location.search.slice(1);
+  const own = query.toString();  // (as URLSearchParams writes the page's own query)
   const get = URLSearchParams.prototype.get;
   URLSearchParams.prototype.get = function (key) {
     const v = get.call(this, key);

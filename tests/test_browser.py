@@ -361,7 +361,7 @@ def test_a_software_renderer_draws_without_multisampling_at_its_pixel_ratio(brow
     dpr = SOFTWARE_DPR
     want = {"msaa": False, "antialias": False, "dpr": dpr, "ratio": dpr}
     assert page.evaluate(CONTEXT_ATTRIBUTES) == want
-    forced, _ = open_page(browser, srv, query="/?msaa=1")
+    forced, _ = open_page(browser, srv, query="/?msaa=1&note=a%2Fb:c")  # (written anew: %3A)
     assert forced.evaluate(CONTEXT_ATTRIBUTES) == {**want, "msaa": True, "antialias": True}
     full, _ = open_page(browser, srv, query="/?fixedDpr=1")
     assert full.evaluate(CONTEXT_ATTRIBUTES) == {**want, "dpr": None, "ratio": 1.0}
