@@ -197,6 +197,17 @@ def shared_cell_image(cells: Cells, classes: np.ndarray, spec: Specimen) -> np.n
     return _shared(_images, IMAGE_CACHE, key, cells, draw)
 
 
+GLB_CACHE = 8  # meshes of cells in their classes (bytes) kept, shared by every session
+_glbs: dict[tuple, tuple[object, Any]] = {}
+
+
+def shared_cell_mesh(cells: Cells, classes: np.ndarray, build: Callable[[], bytes]) -> bytes:
+    """``build()``, the cells' mesh in these classes as the view sends it (a GLB), made once for
+    every session that shows them (30 sessions moving beta together made it 30 times)."""
+    key = (id(cells), np.asarray(classes).astype(str).tobytes())
+    return _shared(_glbs, GLB_CACHE, key, cells, build)
+
+
 def cell_image(cells: Cells, classes: np.ndarray, spec: Specimen, px: int = IMAGE_PX) -> np.ndarray:
     """(h, w, 3) uint8 sRGB (a picture's colors reach the screen as given, unlike the mesh's
     vertex colors): the cells (shrunk as in the mesh) filled with their class'

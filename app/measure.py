@@ -106,48 +106,64 @@ def rss_mib() -> float:
     return float("nan")
 
 
-class WsClient:
-    """A websocket client that says it is a browser (a camera message) and reads everything."""
+def _clients_main(port: int, n: int) -> None:
+    """n websocket clients in one event loop that say they are browsers (a camera message) and
+    read everything until stdin closes: run in a process of its own (``clients_process``)."""
+    import sys
 
-    def __init__(self, port: int):
-        self.loop = asyncio.new_event_loop()
-        self.ready = threading.Event()
-        self.stop = False
-        self.port = port
-        self.thread = threading.Thread(target=self._run, daemon=True)
-        self.thread.start()
-        self.ready.wait(30)
+    import websockets
+    from websockets.typing import Subprotocol
 
-    def _run(self) -> None:
-        import websockets
-        from websockets.typing import Subprotocol
+    async def one(ready: asyncio.Event) -> None:
+        proto = Subprotocol(f"viser-v{viser.__version__}")
+        url = f"ws://127.0.0.1:{port}/"
+        async with websockets.connect(url, subprotocols=[proto], max_size=None) as ws:
+            await ws.send(camera_message(1000, 900))
+            ready.set()
+            try:
+                async for _ in ws:
+                    pass
+            except websockets.ConnectionClosed:
+                return
 
-        async def main() -> None:
-            proto = f"viser-v{viser.__version__}"
-            url = f"ws://127.0.0.1:{self.port}/"
-            subprotocols = [Subprotocol(proto)]
-            async with websockets.connect(url, subprotocols=subprotocols, max_size=None) as ws:
-                await ws.send(camera_message(1000, 900))
-                self.ready.set()
-                while not self.stop:
-                    try:
-                        await asyncio.wait_for(ws.recv(), 0.2)
-                    except TimeoutError:
-                        pass
-                    except websockets.ConnectionClosed:
-                        return
+    async def main() -> None:
+        loop = asyncio.get_running_loop()
+        readies = [asyncio.Event() for _ in range(n)]
+        tasks = [asyncio.create_task(one(r)) for r in readies]
+        for r in readies:
+            await r.wait()
+        print("ready", flush=True)
+        await loop.run_in_executor(None, sys.stdin.read)  # until the parent closes it
+        for t in tasks:
+            t.cancel()
 
-        self.loop.run_until_complete(main())
+    asyncio.run(main())
+
+
+def clients_process(port: int, n: int):
+    """A child process holding n websocket clients of the server on ``port`` (as n browsers
+    would be: their reading costs the server's process nothing); close its stdin to end it."""
+    import subprocess
+    import sys
+
+    code = f"from rigidint_app.measure import _clients_main; _clients_main({port}, {n})"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
+    assert proc.stdout is not None
+    if proc.stdout.readline().strip() != "ready":
+        proc.kill()
+        raise RuntimeError("the websocket clients did not connect")
+    return proc
 
 
 def measure_sessions(n: int) -> None:
     server = make_server("127.0.0.1", 0)
     app = build_app(server)
     rss0 = rss_mib()
-    clients = []
+    clients = None
     try:
-        for _ in range(n):
-            clients.append(WsClient(server.get_port()))
+        clients = clients_process(server.get_port(), n)
         end = time.monotonic() + 120
         while len(app.viewers) < n and time.monotonic() < end:
             time.sleep(0.1)
@@ -175,7 +191,10 @@ def measure_sessions(n: int) -> None:
         for v in viewers:
             v.session.wait_idle(60)
         rss2 = rss_mib()
-        print(f"{len(viewers)} private sessions (real websocket clients), paper scene")
+        print(
+            f"{len(viewers)} private sessions (real websocket clients, in a process of "
+            "their own), paper scene"
+        )
         print(
             f"  beta change -> new frame, one session at a time: median "
             f"{1e3 * statistics.median(one):.0f} ms, max {1e3 * max(one):.0f} ms"
@@ -189,8 +208,10 @@ def measure_sessions(n: int) -> None:
             f"{rss2:.0f} MiB after a rebuild and 20 events each"
         )
     finally:
-        for c in clients:
-            c.stop = True
+        if clients is not None:
+            assert clients.stdin is not None
+            clients.stdin.close()
+            clients.wait(30)
         app.close()
         server.stop()
 

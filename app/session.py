@@ -32,6 +32,26 @@ from rigidint.solve.events import Event
 from .layers import Cells, Lines, build_lines, cell_classes, shared_cells
 
 GHOSTS = 3  # previous runs whose curves stay on the plots
+#: sessions that build a simulation or draw a frame at the same time, at most: the rest wait
+#: their turn. 30 sessions rebuilding at once all held Python's lock in turns of a few ms,
+#: and every numpy call that let it go waited a turn to get it back: the last of 30 β changes
+#: came after 1.6-2.0 s with no limit, 1.1-1.2 s with 1 or 2 (one alone takes 35-38 ms;
+#: ``python -m rigidint_app.measure sessions -n 30``)
+BUILD_SLOTS = 2
+_slots = threading.BoundedSemaphore(BUILD_SLOTS)
+
+
+def _slotted(method):
+    """``method``, run while holding one of the BUILD_SLOTS."""
+
+    def run(self, *args, **kwargs):
+        with _slots:
+            return method(self, *args, **kwargs)
+
+    run.__name__, run.__doc__ = method.__name__, method.__doc__
+    return run
+
+
 MAX_SPEED = 200.0  # events/s the speed control allows (0 = as fast as the solver goes)
 
 
@@ -401,6 +421,7 @@ class Session:
         with self._cv:
             self._shown = None if shown == n and not back else shown
 
+    @_slotted
     def _build(self, scene: Scene) -> bool:
         ready, self._ready = self._ready, None
         if ready is not None and ready[0].scene is scene and not ready[0].engine.history:
@@ -468,6 +489,7 @@ class Session:
     def cells_of(self, spec: Specimen) -> Cells:
         return shared_cells(spec)  # (built once for every session: layers.shared_cells)
 
+    @_slotted
     def _draw(self, sim: Simulation) -> None:
         spec = sim.specimen
         cells = self.cells_of(spec)

@@ -36,6 +36,7 @@ from .layers import (
     frame_segments,
     lift,
     shared_cell_image,
+    shared_cell_mesh,
 )
 from .session import Frame
 
@@ -290,15 +291,22 @@ class View:
             self.drawn["classes"] = np.array(classes)
             self.sent["cells"] += 1
             return
-        v = np.column_stack([cells.vertices, np.zeros(len(cells.vertices))])
-        mesh = trimesh.Trimesh(
-            vertices=v,
-            faces=cells.faces,
-            vertex_colors=cell_vertex_colors(cells, classes),
-            process=False,
-        )
+
+        def glb() -> bytes:
+            v = np.column_stack([cells.vertices, np.zeros(len(cells.vertices))])
+            mesh = trimesh.Trimesh(
+                vertices=v,
+                faces=cells.faces,
+                vertex_colors=cell_vertex_colors(cells, classes),
+                process=False,
+            )
+            return unlit_glb(mesh)
+
         self.cells = self.target.scene.add_glb(
-            "/cells", unlit_glb(mesh), cast_shadow=False, receive_shadow=False
+            "/cells",
+            shared_cell_mesh(cells, classes, glb),
+            cast_shadow=False,
+            receive_shadow=False,
         )
         self._clickable(self.cells)
         self.drawn["classes"] = np.array(classes)

@@ -702,6 +702,37 @@ def test_a_shared_value_asked_by_many_threads_at_once_is_built_once():
     assert _shared(store, 4, ("bad",), owner, lambda: "built") == "built"
 
 
+def test_no_more_than_build_slots_sessions_build_or_draw_at_once():
+    """Builds and draws take one of BUILD_SLOTS: six threads at once run at most that many
+    together, and each still runs (none is lost)."""
+    import threading
+
+    from rigidint_app.session import BUILD_SLOTS, _slotted
+
+    lock, now, most, ran = threading.Lock(), [0], [0], []
+
+    class Worker:
+        @_slotted
+        def build(self, k: int) -> int:
+            with lock:
+                now[0] += 1
+                most[0] = max(most[0], now[0])
+            time.sleep(0.05)
+            with lock:
+                now[0] -= 1
+            ran.append(k)
+            return k
+
+    w = Worker()
+    threads = [threading.Thread(target=w.build, args=(k,)) for k in range(6)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(10)
+    assert most[0] == BUILD_SLOTS and sorted(ran) == list(range(6))
+    assert Worker.build.__name__ == "build"
+
+
 def test_sessions_share_cells_and_a_redraw_of_an_event_reuses_its_state(monkeypatch):
     """Every session of a scene draws the same Cells object, built once (before any browser);
     a redraw of the shown event (a browser joining, Pause, units) does not re-solve it, and the
