@@ -38,8 +38,10 @@ COLORS = {
     "now": (255, 205, 0),  # interfaces that crack at the shown event (their chords)
     "selection": (0, 170, 220),  # the clicked particle's cell outline or interface's chord
 }
-#: line widths (screen pixels) of the force bands: the paper's dotted / dashed / solid
-BAND_WIDTH = (1.5, 3.0, 5.0)
+#: line widths (screen pixels) of the force bands: the paper's dotted / dashed / solid. The
+#: thinnest is 2 px: a software renderer's canvas is drawn at 0.75 of the screen's pixels
+#: (page.SOFTWARE_DPR), where 1.5 px quads broke into dots
+BAND_WIDTH = (2.0, 3.0, 5.0)
 BAND_LABELS = ("40-60 %", "60-80 %", ">= 80 %")
 
 
