@@ -130,8 +130,10 @@ def _clients_main(port: int, n: int) -> None:
         loop = asyncio.get_running_loop()
         readies = [asyncio.Event() for _ in range(n)]
         tasks = [asyncio.create_task(one(r)) for r in readies]
-        for r in readies:
-            await r.wait()
+        try:  # (a client that cannot connect: no "ready", the parent gives up)
+            await asyncio.wait_for(asyncio.gather(*(r.wait() for r in readies)), 60)
+        except TimeoutError:
+            return
         print("ready", flush=True)
         await loop.run_in_executor(None, sys.stdin.read)  # until the parent closes it
         for t in tasks:
