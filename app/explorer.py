@@ -10,7 +10,6 @@ others then only watch. Everything a browser sees is client-scoped (``client.sce
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import hmac
 import ipaddress
 import secrets
@@ -97,13 +96,6 @@ class App:
         server.on_client_connect(self._on_connect)
         server.on_client_disconnect(self._on_disconnect)
 
-    def _pipeline_copy(self) -> Pipeline:
-        p = self._pipeline
-        assert p is not None
-        return dataclasses.replace(
-            p, _params=dict(p._params), runs=dict(p.runs), timings=dict(p.timings)
-        )
-
     def _make_spare(self) -> None:
         """Build the scene's simulation and its state at event 0 for the next session, so that a
         browser's first picture does not wait for them (fuller_large: the engine 1.5 s, the
@@ -114,7 +106,8 @@ class App:
             if self._closed or self._spare is not None:
                 return
         try:
-            pipe = self._pipeline_copy()
+            assert self._pipeline is not None  # (only made with the explorer's pipeline)
+            pipe = self._pipeline.copy()
             sim = Simulation(self.scene, pipeline=pipe)
             spare = (pipe, sim, sim.state(0))
         except Exception:  # (the session builds it again and says why)
@@ -141,7 +134,7 @@ class App:
         if spare is not None:
             s.pipeline = spare[0]
         elif self._pipeline is not None:
-            s.pipeline = self._pipeline_copy()
+            s.pipeline = self._pipeline.copy()
         return s.start()
 
     # -- browsers ------------------------------------------------------------------------------

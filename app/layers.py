@@ -195,8 +195,7 @@ def shared_cell_image(cells: Cells, classes: np.ndarray, spec: Specimen) -> np.n
         image.flags.writeable = False
         return image
 
-    key = (id(cells), np.asarray(classes).astype(str).tobytes())
-    return _shared(_images, IMAGE_CACHE, key, cells, draw)
+    return _shared(_images, IMAGE_CACHE, _in_classes(cells, classes), cells, draw)
 
 
 GLB_CACHE = 8  # meshes of cells in their classes (bytes) kept, shared by every session
@@ -206,8 +205,12 @@ _glbs: dict[tuple, tuple[object, Any]] = {}
 def shared_cell_mesh(cells: Cells, classes: np.ndarray, build: Callable[[], bytes]) -> bytes:
     """``build()``, the cells' mesh in these classes as the view sends it (a GLB), made once for
     every session that shows them (30 sessions moving beta together made it 30 times)."""
-    key = (id(cells), np.asarray(classes).astype(str).tobytes())
-    return _shared(_glbs, GLB_CACHE, key, cells, build)
+    return _shared(_glbs, GLB_CACHE, _in_classes(cells, classes), cells, build)
+
+
+def _in_classes(cells: Cells, classes: np.ndarray) -> tuple:
+    """The key of what is drawn of ``cells`` in ``classes`` (see _shared)."""
+    return (id(cells), np.asarray(classes).astype(str).tobytes())
 
 
 def cell_image(cells: Cells, classes: np.ndarray, spec: Specimen, px: int = IMAGE_PX) -> np.ndarray:
@@ -316,12 +319,3 @@ def frame_segments(spec: Specimen) -> dict[str, np.ndarray]:
     else:
         res["notch"] = np.zeros((0, 2, 2))
     return res
-
-
-def lift(seg: np.ndarray, z: float) -> np.ndarray:
-    """(n, 2, 2) -> (n, 2, 3) float32 at height z."""
-    seg = np.asarray(seg, float).reshape(-1, 2, 2)
-    out = np.empty((len(seg), 2, 3), np.float32)
-    out[..., :2] = seg
-    out[..., 2] = z
-    return out

@@ -13,6 +13,7 @@ engine's state at that event, whatever path led there.
 
 from __future__ import annotations
 
+import functools
 import threading
 import time
 from collections.abc import Callable
@@ -44,11 +45,11 @@ _slots = threading.BoundedSemaphore(BUILD_SLOTS)
 def _slotted(method):
     """``method``, run while holding one of the BUILD_SLOTS."""
 
+    @functools.wraps(method)
     def run(self, *args, **kwargs):
         with _slots:
             return method(self, *args, **kwargs)
 
-    run.__name__, run.__doc__ = method.__name__, method.__doc__
     return run
 
 

@@ -34,7 +34,6 @@ from .layers import (
     cell_vertex_colors,
     crack_segments,
     frame_segments,
-    lift,
     shared_cell_image,
     shared_cell_mesh,
 )
@@ -343,7 +342,7 @@ class View:
         self.drawn["cracks"] = np.union1d(self._frozen, self._tail)
 
     def _update_lines(self, k: int, handle, ids: np.ndarray, seg: np.ndarray, z: float) -> None:
-        key = lift(seg, z).tobytes() if len(seg) else b""
+        key = np.asarray(seg, float).tobytes()  # (z is the layer's own)
         self.drawn[f"band{k}"] = np.asarray(ids)
         if key == self._lines_key[k]:
             return

@@ -124,20 +124,20 @@ class Viewer:
             self.acked = max(self.acked, min(k, self.sent_frames))
             if frame_s > 0:
                 self.page_frame_s = frame_s
-            if self._waiting is not None:
-                if self._may_send():
-                    self._send(self._waiting)
-                else:
-                    self._arm()
+            self._send_waiting()
 
     def _flush(self) -> None:
         with self._lock:
             self._timer = None
-            if self._waiting is not None:
-                if self._may_send():
-                    self._send(self._waiting)
-                else:  # sent again since: wait for that one
-                    self._arm()
+            self._send_waiting()
+
+    def _send_waiting(self) -> None:  # (holding self._lock)
+        """Send the waiting frame if it may go now, else wait for when it may."""
+        if self._waiting is not None:
+            if self._may_send():
+                self._send(self._waiting)
+            else:
+                self._arm()
 
     def allowed(self, e: viser.GuiEvent | None) -> bool:
         """Whether this viewer may change the run (not when another browser locked it)."""

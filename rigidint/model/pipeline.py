@@ -13,7 +13,7 @@ changing it changes that stage's parameters).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from ..io.particles import read_particles
 from ..scene import Scene
@@ -257,6 +257,13 @@ class Pipeline:
             self._specimen = self._timed("specimen", lambda: sp.build(packing, network))
             self._params["specimen"] = sp
         return self._specimen
+
+    def copy(self) -> Pipeline:
+        """A pipeline that starts from this one's stages (shared, not copied: they are not
+        changed) and keeps its own parameters and counts from here on."""
+        return replace(
+            self, _params=dict(self._params), runs=dict(self.runs), timings=dict(self.timings)
+        )
 
     def _timed(self, stage: str, fn):
         t0 = time.perf_counter()

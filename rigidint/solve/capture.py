@@ -42,15 +42,20 @@ _lock = threading.Lock()
 _active: dict[str, Any] = {"depth": 0}
 
 
+def _flush_all() -> None:
+    """Python's streams and C's stdio buffers out to descriptors 1 and 2."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (AttributeError, ValueError):  # pragma: no cover - a closed or odd stream
+            pass
+    _flush_c()
+
+
 def _enter() -> None:
     with _lock:
         if _active["depth"] == 0:
-            for stream in (sys.stdout, sys.stderr):
-                try:
-                    stream.flush()
-                except (AttributeError, ValueError):  # pragma: no cover - a closed or odd stream
-                    pass
-            _flush_c()
+            _flush_all()
             saved = [os.dup(1), os.dup(2)]
             tmp = tempfile.TemporaryFile()
             os.dup2(tmp.fileno(), 1)
@@ -71,12 +76,7 @@ def _leave() -> None:
             _active.pop(k) for k in ("saved", "tmp", "recorder", "caught")
         )
         try:
-            for stream in (sys.stdout, sys.stderr):
-                try:
-                    stream.flush()
-                except (AttributeError, ValueError):  # pragma: no cover
-                    pass
-            _flush_c()
+            _flush_all()
         finally:
             os.dup2(saved[0], 1)
             os.dup2(saved[1], 2)
