@@ -60,14 +60,16 @@ const msaa = ask === null ? !software : ask !== '0';
 window.__rigidintMsaa = msaa;
 // the canvas' pixel ratio: viser's own ?fixedDpr= where given; on a software renderer
 // SOFTWARE_DPR (viser's adaptive floor, where it settles after a few seconds of drawing there)
-const dpr = query.get('fixedDpr') === null && software ? __SOFTWARE_DPR__ : null;
+// (a value that is not a positive number counts as none: viser would draw every pixel)
+const given = (v) => v !== null && parseFloat(v) > 0;
+const dpr = !given(query.get('fixedDpr')) && software ? __SOFTWARE_DPR__ : null;
 window.__rigidintDpr = dpr;
 if (dpr !== null) {
   const own = query.toString();  // (as URLSearchParams writes the page's own query)
   const get = URLSearchParams.prototype.get;
   URLSearchParams.prototype.get = function (key) {
     const v = get.call(this, key);
-    return v === null && key === 'fixedDpr' && this.toString() === own ? String(dpr) : v;
+    return key === 'fixedDpr' && !given(v) && this.toString() === own ? String(dpr) : v;
   };
 }
 if (msaa) return;

@@ -365,6 +365,8 @@ def test_a_software_renderer_draws_without_multisampling_at_its_pixel_ratio(brow
     assert forced.evaluate(CONTEXT_ATTRIBUTES) == {**want, "msaa": True, "antialias": True}
     full, _ = open_page(browser, srv, query="/?fixedDpr=1")
     assert full.evaluate(CONTEXT_ATTRIBUTES) == {**want, "dpr": None, "ratio": 1.0}
+    bad, _ = open_page(browser, srv, query="/?fixedDpr=abc")  # (not a ratio: as if none)
+    assert bad.evaluate(CONTEXT_ATTRIBUTES) == want
 
 
 def test_private_sessions_and_a_shared_one_with_lock(browser, servers):
