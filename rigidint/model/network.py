@@ -24,14 +24,26 @@ GEOMETRIES = ("chords", "power")
 
 
 @dataclass(frozen=True)
+class FacetPolygons:
+    """Planar polygons, one per facet (3D power facets): facet k has the corners
+    ``vertices[offsets[k]:offsets[k + 1]]``, counter-clockwise about the facet's normal."""
+
+    offsets: np.ndarray  # (M + 1,) int64
+    vertices: np.ndarray  # (V, 3) float64, in
+
+
+@dataclass(frozen=True)
 class EdgeFacets:
     """The power cells' facets on the specimen's edges (edge by edge: bottom, top, left, right,
-    along each edge in order): the boundary interfaces of ``boundary = "interfaces"``."""
+    along each edge in order): the boundary interfaces of ``boundary = "interfaces"``.
+    3D: on the prism's faces (face by face: 0 y=0, 1 y=H, 2 x=0, 3 x=W, 4 z=0, 5 z=D, by sphere
+    id within a face), with their polygons (counter-clockwise about the outward normal)."""
 
     disc: np.ndarray  # (nb,) int64: the disc whose cell has the facet
-    edge: np.ndarray  # (nb,) int64: index into boundary.EDGES
-    c: np.ndarray  # (nb, 2) float64, in: the facet's midpoint, on the edge
-    A: np.ndarray  # (nb,) float64, in: the facet's length
+    edge: np.ndarray  # (nb,) int64: index into boundary.EDGES (3D: the face, 0..5)
+    c: np.ndarray  # (nb, 2) float64, in: the facet's midpoint, on the edge (3D: (nb, 3) centroid)
+    A: np.ndarray  # (nb,) float64, in: the facet's length (3D: its area, in^2)
+    polygons: FacetPolygons | None = None  # 3D only
 
 
 @dataclass(frozen=True)
@@ -57,10 +69,21 @@ class Network:
     geometry: str = "chords"
     #: power: the cells' facets on the specimen's edges; chords: None
     edges: EdgeFacets | None = None
+    #: 3D power: each facet's polygon; None in 2D and for the chords (facets3d.py)
+    polygons: FacetPolygons | None = None
 
     @property
     def m(self) -> int:
         return len(self.i)
+
+    @property
+    def frame(self) -> tuple[np.ndarray, np.ndarray]:
+        """3D: (t1, t2), each (M, 3), the facets' tangents: t1 = unit(n x e_k) with e_k the
+        coordinate axis of the smallest |n_k| (the lowest k on ties), t2 = n x t1, so that
+        (n, t1, t2) is right-handed and orthonormal."""
+        if self.n.shape[1] != 3:
+            raise ValueError("Network.frame is the 3D facets' frame; a 2D network has t")
+        return facet_frame(self.n)
 
     @property
     def t(self) -> np.ndarray:
@@ -75,6 +98,10 @@ def build_network(packing: Packing, beta: float, geometry: str = "chords") -> Ne
         raise RigidintError(
             f"interfaces.geometry: {geometry!r} unknown (one of: {', '.join(GEOMETRIES)})"
         )
+    if packing.dim == 3:
+        from . import facets3d
+
+        return facets3d.network3d(packing, beta, geometry)
     if geometry == "power":
         return _power_network(packing, beta)
     x, r = packing.x, packing.r
@@ -110,6 +137,16 @@ def build_network(packing: Packing, beta: float, geometry: str = "chords") -> Ne
         h=h,
         s=np.zeros(len(ii)),
     )
+
+
+def facet_frame(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(t1, t2) of the unit normals n (M, 3): see Network.frame."""
+    k = np.argmin(np.abs(n), axis=1)  # the first of equal values: the lowest k on ties
+    e = np.zeros_like(n)
+    e[np.arange(len(n)), k] = 1.0
+    t1 = np.cross(n, e)
+    t1 /= np.linalg.norm(t1, axis=1)[:, None]
+    return t1, np.cross(n, t1)
 
 
 def _gaps(ii: np.ndarray, jj: np.ndarray, d: np.ndarray, r: np.ndarray) -> np.ndarray:

@@ -47,22 +47,34 @@ FILL_SLACK = 0.0
 
 @dataclass(frozen=True)
 class Packing:
-    """Discs in the specimen [0, width] x [0, height]."""
+    """Discs in the specimen [0, width] x [0, height], or spheres in the prism
+    [0, width] x [0, height] x [0, depth] (packing3d.py)."""
 
-    x: np.ndarray  # (N, 2) float64, in: disc centers
-    r: np.ndarray  # (N,) float64, in: disc radii
+    x: np.ndarray  # (N, 2) or (N, 3) float64, in: particle centers
+    r: np.ndarray  # (N,) float64, in: particle radii
     width: float  # in
     height: float  # in
     class_edges: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (K+1,) in, diameters
+    depth: float = 0.0  # in: the prism's depth (z); 0 for a 2D specimen
 
     @property
     def n(self) -> int:
         return len(self.r)
 
+    @property
+    def dim(self) -> int:
+        """2 (discs) or 3 (spheres), from the shape of x."""
+        return int(self.x.shape[1])
+
     def area_fractions(self) -> dict[str, float]:
-        """Measured disc area over specimen area, per size class and in all."""
-        area = np.pi * self.r**2
-        total = self.width * self.height
+        """Measured disc area over specimen area (3D: sphere volume over prism volume), per size
+        class and in all."""
+        if self.dim == 3:
+            area = 4.0 / 3.0 * np.pi * self.r**3
+            total = self.width * self.height * self.depth
+        else:
+            area = np.pi * self.r**2
+            total = self.width * self.height
         out: dict[str, float] = {}
         edges = self.class_edges
         d = 2 * self.r
