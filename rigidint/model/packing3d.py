@@ -30,13 +30,17 @@ from scipy.spatial import cKDTree
 
 from ..errors import RigidintError
 from .gradation import PAPER1987_CLASSES, Gradation
-from .packing import BALANCE, FILL_SLACK, FULL_SHORTFALL, N_BINS, Packing, interruptible
+from .packing import BALANCE, FULL_SHORTFALL, N_BINS, Packing, interruptible
 
 #: the fewest interfaces (crossing neighbours plus crossed faces) that hold a sphere in 3D:
 #: three contacts fix a sphere's translation only with a fourth against the plane they span
 MIN_HOLDS = 4
 #: the volume fraction the radii are drawn for when the packing fills the prism
 FILL_FRACTION = 0.95
+#: how far (in units of sqrt(N_c) + 1 spheres) a class may be ahead of its share and still fill a
+#: hole; the 2D front's 0 starves the last layer before the far face in 3D (Fuller, 12 x 8 x 8 in,
+#: seed 0: the last inch of x at 0.09 volume fraction, 0.539 overall; with 1: 0.597, even in x)
+FILL_SLACK_3D = 1.0
 
 
 def sphere_radii(gradation: Gradation, rng: np.random.Generator, volume: float) -> np.ndarray:
@@ -166,7 +170,7 @@ def place_spheres(
         float(gap[0]),
         float(gap[1]),
         float(BALANCE),
-        float(FILL_SLACK),
+        float(FILL_SLACK_3D),
         rng,
     )
 
