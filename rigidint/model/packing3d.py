@@ -30,7 +30,7 @@ from scipy.spatial import cKDTree
 
 from ..errors import RigidintError
 from .gradation import PAPER1987_CLASSES, Gradation
-from .packing import BALANCE, FULL_SHORTFALL, N_BINS, Packing, interruptible
+from .packing import BALANCE, FULL_SHORTFALL, N_BINS, Packing, interruptible, size_classes
 
 #: the fewest interfaces (crossing neighbours plus crossed faces) that hold a sphere in 3D:
 #: three contacts fix a sphere's translation only with a fourth against the plane they span
@@ -153,7 +153,6 @@ def place_spheres(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(x (n, 3), r (n,)) of the spheres of ``radii`` that the front places, in placement order."""
     from . import front3d  # numba: loaded with the first packing
-    from .packing import size_classes
 
     idx = size_classes(radii)
     order = np.argsort(idx, kind="stable")
