@@ -22,12 +22,12 @@ farther (in the end, every sphere).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
 from ..errors import RigidintError
-from .network import EdgeFacets, FacetPolygons, Network, _gaps, facet_frame
-from .packing import Packing
 from .packing3d import crossing_pairs
 
 #: the prism's faces, in the contract's order: (axis, 0 low / 1 high), outward normal -+e_axis
@@ -41,61 +41,44 @@ MIN_AREA = 1e-14
 LOWER = 1e-12
 
 
-def network3d(packing: Packing, beta: float, geometry: str) -> Network:
-    """The 3D network of ``packing`` (x (N, 3)) at ``beta``: chords or power facets."""
-    if geometry == "power":
-        return _power_network(packing, beta)
-    x, r = packing.x, packing.r
-    R = beta * r
+@dataclass(frozen=True)
+class FacetPolygons:
+    """Planar polygons, one per facet (3D power facets): facet k has the corners
+    ``vertices[offsets[k]:offsets[k + 1]]``, counter-clockwise about the facet's normal."""
+
+    offsets: np.ndarray  # (M + 1,) int64
+    vertices: np.ndarray  # (V, 3) float64, in
+
+
+def facet_frame(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(t1, t2) of the unit normals n (M, 3): t1 = unit(n x e_k) with e_k the coordinate axis of
+    the smallest |n_k| (the lowest k on ties), t2 = n x t1."""
+    k = np.argmin(np.abs(n), axis=1)  # the first of equal values: the lowest k on ties
+    e = np.zeros_like(n)
+    e[np.arange(len(n)), k] = 1.0
+    t1 = np.cross(n, e)
+    t1 /= np.linalg.norm(t1, axis=1)[:, None]
+    return t1, np.cross(n, t1)
+
+
+def chord_facets3d(x: np.ndarray, R: np.ndarray) -> dict[str, np.ndarray]:
+    """The chords of the spheres x (N, 3) with influence radii R (N,): i, j (lexicographic),
+    d (M,) the centre distance, n (M, 3), a (M,) the plane's distance from x_i, A, c."""
     ii, jj = crossing_pairs(x, R)
     dvec = x[jj] - x[ii]
     d = np.linalg.norm(dvec, axis=1)
     n = dvec / d[:, None]
     Ri, Rj = R[ii], R[jj]
     a_i = (d * d + Ri * Ri - Rj * Rj) / (2 * d)
-    return Network(
-        beta=float(beta),
-        i=ii,
-        j=jj,
-        c=x[ii] + a_i[:, None] * n,
-        n=n,
-        a_i=a_i,
-        a_j=d - a_i,
-        A=np.pi * np.maximum(Ri * Ri - a_i * a_i, 0.0),
-        h=_gaps(ii, jj, d, r),
-        s=np.zeros((len(ii), 2)),
-    )
-
-
-def _power_network(packing: Packing, beta: float) -> Network:
-    x, r = packing.x, packing.r
-    R = beta * r
-    L = np.array([packing.width, packing.height, packing.depth])
-    f = power_facets3d(x, R * R, L)
-    ii, jj = f["i"], f["j"]
-    dvec = x[jj] - x[ii]
-    d = np.linalg.norm(dvec, axis=1)
-    return Network(
-        beta=float(beta),
-        i=ii,
-        j=jj,
-        c=f["c"],
-        n=f["n"],
-        a_i=f["a"],
-        a_j=d - f["a"],
-        A=f["A"],
-        h=_gaps(ii, jj, d, r),
-        s=f["s"],
-        geometry="power",
-        edges=EdgeFacets(
-            disc=f["edge_disc"],
-            edge=f["edge"],
-            c=f["edge_c"],
-            A=f["edge_A"],
-            polygons=FacetPolygons(offsets=f["edge_offsets"], vertices=f["edge_vertices"]),
-        ),
-        polygons=FacetPolygons(offsets=f["offsets"], vertices=f["vertices"]),
-    )
+    return {
+        "i": ii,
+        "j": jj,
+        "d": d,
+        "n": n,
+        "a": a_i,
+        "A": np.pi * np.maximum(Ri * Ri - a_i * a_i, 0.0),
+        "c": x[ii] + a_i[:, None] * n,
+    }
 
 
 def power_facets3d(x: np.ndarray, w: np.ndarray, L: np.ndarray) -> dict[str, np.ndarray]:

@@ -6,6 +6,7 @@ center where the chord crosses the center line. ``geometry = "power"`` (power.py
 neighbouring cells of the power diagram with weights (beta r)^2 clipped to the specimen, A the
 facet's length, c its midpoint. Both lie on the radical axis of the two influence circles, so
 n and a_i are the same rule; a power facet's midpoint may lie off the center line, by s along t.
+A 3D packing (spheres) gets the same two geometries from facets3d.py (docs/geometry3d.md).
 """
 
 from __future__ import annotations
@@ -16,20 +17,12 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import RigidintError
+from .facets3d import FacetPolygons, chord_facets3d, facet_frame, power_facets3d
 from .packing import Packing
 from .power import power_facets
 
 #: where the interfaces come from: the paper's chords, or the power (Laguerre) diagram
 GEOMETRIES = ("chords", "power")
-
-
-@dataclass(frozen=True)
-class FacetPolygons:
-    """Planar polygons, one per facet (3D power facets): facet k has the corners
-    ``vertices[offsets[k]:offsets[k + 1]]``, counter-clockwise about the facet's normal."""
-
-    offsets: np.ndarray  # (M + 1,) int64
-    vertices: np.ndarray  # (V, 3) float64, in
 
 
 @dataclass(frozen=True)
@@ -99,9 +92,7 @@ def build_network(packing: Packing, beta: float, geometry: str = "chords") -> Ne
             f"interfaces.geometry: {geometry!r} unknown (one of: {', '.join(GEOMETRIES)})"
         )
     if packing.dim == 3:
-        from . import facets3d
-
-        return facets3d.network3d(packing, beta, geometry)
+        return _network3d(packing, beta, geometry)
     if geometry == "power":
         return _power_network(packing, beta)
     x, r = packing.x, packing.r
@@ -137,16 +128,6 @@ def build_network(packing: Packing, beta: float, geometry: str = "chords") -> Ne
         h=h,
         s=np.zeros(len(ii)),
     )
-
-
-def facet_frame(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(t1, t2) of the unit normals n (M, 3): see Network.frame."""
-    k = np.argmin(np.abs(n), axis=1)  # the first of equal values: the lowest k on ties
-    e = np.zeros_like(n)
-    e[np.arange(len(n)), k] = 1.0
-    t1 = np.cross(n, e)
-    t1 /= np.linalg.norm(t1, axis=1)[:, None]
-    return t1, np.cross(n, t1)
 
 
 def _gaps(ii: np.ndarray, jj: np.ndarray, d: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -192,4 +173,50 @@ def _power_network(packing: Packing, beta: float) -> Network:
             c=f.edge_ends.mean(axis=1),
             A=np.linalg.norm(f.edge_ends[:, 1] - f.edge_ends[:, 0], axis=1),
         ),
+    )
+
+
+def _network3d(packing: Packing, beta: float, geometry: str) -> Network:
+    """3D (facets3d.py): chords, the influence spheres' circles; power, the power cells' polygons
+    clipped to the prism, with their facets on the prism's faces."""
+    x, r = packing.x, packing.r
+    R = beta * r
+    if geometry == "chords":
+        f = chord_facets3d(x, R)
+        return Network(
+            beta=float(beta),
+            i=f["i"],
+            j=f["j"],
+            c=f["c"],
+            n=f["n"],
+            a_i=f["a"],
+            a_j=f["d"] - f["a"],
+            A=f["A"],
+            h=_gaps(f["i"], f["j"], f["d"], r),
+            s=np.zeros((len(f["i"]), 2)),
+        )
+    L = np.array([packing.width, packing.height, packing.depth])
+    f = power_facets3d(x, R * R, L)
+    ii, jj = f["i"], f["j"]
+    d = np.linalg.norm(x[jj] - x[ii], axis=1)
+    return Network(
+        beta=float(beta),
+        i=ii,
+        j=jj,
+        c=f["c"],
+        n=f["n"],
+        a_i=f["a"],
+        a_j=d - f["a"],
+        A=f["A"],
+        h=_gaps(ii, jj, d, r),
+        s=f["s"],
+        geometry="power",
+        edges=EdgeFacets(
+            disc=f["edge_disc"],
+            edge=f["edge"],
+            c=f["edge_c"],
+            A=f["edge_A"],
+            polygons=FacetPolygons(offsets=f["edge_offsets"], vertices=f["edge_vertices"]),
+        ),
+        polygons=FacetPolygons(offsets=f["offsets"], vertices=f["vertices"]),
     )
