@@ -187,6 +187,12 @@ def test_bad_input_is_one_error_naming_the_parameter(kwargs, match):
         pack_spheres(**args)
 
 
+def test_numpy_numbers_are_numbers():
+    a = pack_spheres(np.int64(4), np.float64(4.0), 4, FULLER, 0)
+    b = pack_spheres(4.0, 4.0, 4.0, FULLER, 0)
+    assert np.array_equal(a.x, b.x) and isinstance(a.width, float)
+
+
 def test_lattice_packing3d():
     p = lattice_packing3d(3, 4, 5, 2.0, 0.9)
     assert p.n == 60 and p.dim == 3

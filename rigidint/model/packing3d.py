@@ -24,6 +24,7 @@ repeatedly, every sphere that is not held (removing one can unhold a neighbour).
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -95,10 +96,11 @@ def pack_spheres(
     if not (0 < g_lo <= g_hi < 0.5):
         raise RigidintError(f"particles.gap: need 0 < gap[0] <= gap[1] < 0.5, got {list(gap)}")
     for name, v in (("width", width), ("height", height), ("depth", depth)):
-        if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+        if not (isinstance(v, numbers.Real) and math.isfinite(v) and v > 0):
             raise RigidintError(f"specimen.{name}: must be a number > 0, got {v}")
     if beta is not None and not (math.isfinite(beta) and beta > 1):
         raise RigidintError(f"interfaces.beta: must be > 1, got {beta}")
+    width, height, depth = float(width), float(height), float(depth)
     rng = np.random.default_rng(seed)
     volume = width * height * depth
     radii = sphere_radii(gradation, rng, volume)
