@@ -4,6 +4,8 @@ the power cells against an independent construction (half-space intersection, qh
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, HalfspaceIntersection
 
@@ -352,3 +354,47 @@ def test_overlapping_spheres_and_too_few_spheres_are_one_clear_error():
         build_network(p, BETA, "power")
     with pytest.raises(RigidintError, match="interfaces.beta"):
         build_network(p, 1.0, "chords")
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    n=st.integers(6, 40),
+    spread=st.floats(0.0, 3.0),
+    grid=st.booleans(),
+)
+def test_power_diagram_of_random_weighted_points_tiles_the_prism(seed, n, spread, grid):
+    """Any points and weights (also weights far apart, where some cells are empty; or points of
+    a grid with equal weights, four and more of equal power at many corners): the facets close
+    every cell and the cells tile the prism; an empty cell has no facet at all."""
+    rng = np.random.default_rng(seed)
+    L = np.array([3.0, 2.0, 1.5])
+    if grid:  # a random subset of the 6 x 4 x 3 grid of spacing 0.5
+        g = np.stack(np.meshgrid(*(np.arange(k) for k in (6, 4, 3)), indexing="ij"), -1)
+        x = (rng.permutation(g.reshape(-1, 3))[:n] + 0.5) * 0.5
+        w = np.full(n, 0.2**2)
+    else:
+        x = rng.uniform(0.05, 0.95, (n, 3)) * L
+        w = (0.2 * np.exp(spread * rng.standard_normal(n))) ** 2
+    f = facets3d.power_facets3d(x, w, L)
+    N = n
+    F = np.zeros((N, 3))
+    V = np.zeros(N)
+    ne = face_normals(f["edge"])
+    d = np.linalg.norm(x[f["j"]] - x[f["i"]], axis=1)
+    np.add.at(F, f["i"], f["A"][:, None] * f["n"])
+    np.add.at(F, f["j"], -f["A"][:, None] * f["n"])
+    np.add.at(F, f["edge_disc"], f["edge_A"][:, None] * ne)
+    np.add.at(V, f["i"], f["A"] * f["a"] / 3)
+    np.add.at(V, f["j"], f["A"] * (d - f["a"]) / 3)
+    dist = np.einsum("ij,ij->i", f["edge_c"] - x[f["edge_disc"]], ne)
+    np.add.at(V, f["edge_disc"], f["edge_A"] * dist / 3)
+    assert V.sum() == pytest.approx(L.prod(), rel=1e-9)
+    assert np.abs(F).max() <= 1e-10
+    # every point whose power is the smallest somewhere in the prism has a cell: sample points
+    s = rng.uniform(0, 1, (4000, 3)) * L
+    owner = np.argmin(np.sum((s[:, None] - x[None]) ** 2, axis=2) - w[None], axis=1)
+    has = np.zeros(N, bool)
+    has[np.concatenate([f["i"], f["j"], f["edge_disc"]])] = True
+    assert has[owner].all()
+    assert np.all(V[has] > 0) and np.all(V[~has] == 0)

@@ -222,6 +222,19 @@ def _polygons(
     (w given: the radical plane of y_i, y_j; else the prism's face (j the face index), with the
     prism's half sizes h). Returns i, j, n, a, A, c, s, offsets, vertices, groups sorted by
     (i, j), facets of area below MIN_AREA scale^2 dropped."""
+    if len(i) == 0:
+        e = np.zeros(0)
+        return {
+            "i": np.zeros(0, np.int64),
+            "j": np.zeros(0, np.int64),
+            "n": np.zeros((0, 3)),
+            "a": e,
+            "A": e,
+            "c": np.zeros((0, 3)),
+            "s": np.zeros((0, 2)),
+            "offsets": np.zeros(1, np.int64),
+            "vertices": np.zeros((0, 3)),
+        }
     key = i * (len(y) + 8) + j
     order = np.argsort(key, kind="stable")
     i, j, t, key, direction = i[order], j[order], t[order], key[order], direction[order]
