@@ -46,13 +46,15 @@ def pick(
     xy: tuple[float, float],
     tol: float | None = None,
     bands: np.ndarray | None = None,
+    moved=None,
 ) -> Pick | None:
     """The interface whose chord, or force band (centre to centre: ``bands``, the interface
     ids drawn as bands), passes within ``tol`` (in) of ``xy``, the nearest one; else the
     particle whose cell holds ``xy`` (power distance to the discs), always the particle near
     its centre, where its bands meet; None outside the specimen. ``tol`` None: CHORD_PICK of the
-    particle's radius."""
-    x = spec.packing.x
+    particle's radius. ``moved``: the drawn deformation (a ``layers.Deformation``), whose moved
+    centres, chords and bands are what the click is measured to."""
+    x = spec.packing.x if moved is None else moved.centres
     r = spec.packing.r
     p = np.asarray(xy, float)
     W, H = spec.packing.width, spec.packing.height
@@ -68,7 +70,7 @@ def pick(
     if d2[k] <= (CENTRE_PICK * r[k]) ** 2:
         ids = ids[:0]
     if len(ids):
-        ends = chord_ends(spec, ids)  # (n, 2, 2)
+        ends = chord_ends(spec, ids) if moved is None else moved.chords(ids)  # (n, 2, 2)
         dist = _distance(p, ends[:, 0], ends[:, 1])
         if bands is not None and len(bands):
             band = np.isin(ids, bands)

@@ -286,6 +286,86 @@ def build_lines(spec: Specimen, state: State) -> Lines:
     )
 
 
+#: the displacement scale (the Display folder's slider): the cells drawn moved by scale * u and
+#: turned by scale * omega about their centres; 0 draws the undeformed specimen (the paper's
+#: figures). Concrete cracks at a strain of about 1e-4: x1000 shows that as 10 %
+SCALE_MAX = 2000.0
+SCALE_STEP = 10.0
+
+
+class Deformation:
+    """The specimen's particles moved by ``scale`` times their displacement at a state: each
+    particle p by scale * (u_x, u_y) and turned by scale * omega about its centre. Points of a
+    particle (its cell) move with it; points of an interface (its chord, its crack) move with
+    the mean of its two particles' motions; a force band joins the two moved centres."""
+
+    def __init__(self, spec: Specimen, u: np.ndarray, scale: float):
+        self.spec, self.scale = spec, float(scale)
+        x = spec.packing.x
+        self.shift = self.scale * np.asarray(u[:, :2], float)  # (N, 2) in
+        self.angle = self.scale * np.asarray(u[:, 2], float)  # (N,) rad
+        self.centres = x + self.shift
+
+    def particles(self, points: np.ndarray, owner: np.ndarray) -> np.ndarray:
+        """(k, 2): ``points`` ((k, 2), in) of particles ``owner`` ((k,)), moved with them."""
+        x = self.spec.packing.x[owner]
+        a = self.angle[owner]
+        c, s = np.cos(a), np.sin(a)
+        d = np.asarray(points, float) - x
+        turned = np.column_stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1]])
+        return x + self.shift[owner] + turned
+
+    def interfaces(self, points: np.ndarray, ids: np.ndarray) -> np.ndarray:
+        """(n, K, 2): ``points`` ((n, K, 2), in) of interfaces ``ids``: the mean of where their
+        two particles' motions take them."""
+        pts = np.asarray(points, float)
+        n, k = pts.shape[:2]
+        flat = pts.reshape(-1, 2)
+        ids = np.asarray(ids, np.int64)
+        i = np.repeat(self.spec.i[ids], k)
+        j = np.repeat(self.spec.j[ids], k)
+        return (0.5 * (self.particles(flat, i) + self.particles(flat, j))).reshape(n, k, 2)
+
+    def bands(self, ids: np.ndarray) -> np.ndarray:
+        """(n, 2, 2): the force bands of interfaces ``ids``, centre to moved centre."""
+        ids = np.asarray(ids, np.int64)
+        c = self.centres
+        return np.stack([c[self.spec.i[ids]], c[self.spec.j[ids]]], axis=1).reshape(-1, 2, 2)
+
+    def cracks(self, ids: np.ndarray) -> np.ndarray:
+        """The wavy crack symbols of ``ids`` (as ``crack_segments``), moved."""
+        ids = np.asarray(ids, np.int64)
+        if not len(ids):
+            return np.zeros((0, 2, 2))
+        spec = self.spec
+        lines = crack_lines(spec, ids, points=crack_points(spec))
+        return polyline_segments(self.interfaces(lines, ids))
+
+    def chords(self, ids: np.ndarray) -> np.ndarray:
+        """(n, 2, 2): the chords of interfaces ``ids``, moved."""
+        from rigidint.model.cells import chord_ends
+
+        ids = np.asarray(ids, np.int64)
+        if not len(ids):
+            return np.zeros((0, 2, 2))
+        return self.interfaces(chord_ends(self.spec, ids), ids)
+
+    def cell_meshes(self, cells: Cells, classes: np.ndarray) -> dict[str, tuple]:
+        """Per cell class (CLASSES) with cells: (vertices (k, 2), faces (f, 3)) of its moved
+        cells (a mesh per class: one color each)."""
+        moved = self.particles(cells.vertices, cells.owner)
+        cls = np.asarray(classes).astype(str)[cells.owner]  # (V,) class of each vertex
+        out = {}
+        for name in CLASSES:
+            keep = cls == name
+            if not keep.any():
+                continue
+            new = np.cumsum(keep) - 1  # old vertex id -> id among the kept
+            faces = cells.faces[keep[cells.faces[:, 0]]]
+            out[name] = (moved[keep], new[faces])
+        return out
+
+
 def frame_segments(spec: Specimen) -> dict[str, np.ndarray]:
     """Static lines, (n, 2, 2) each: the specimen outline, the support regions that only hold
     ("support"), those that move with w ("load"), and the notch."""

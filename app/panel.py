@@ -27,14 +27,14 @@ from .ack import ACK_LABEL, ack_script_html, parse_ack, with_frame
 from .exponent import exponent_script_html
 from .guard import received
 from .inspect import Pick
-from .layers import BAND_LABELS, BAND_WIDTH, COLORS
+from .layers import BAND_LABELS, BAND_WIDTH, COLORS, SCALE_MAX, SCALE_STEP
 from .layout import LAYOUT_LABEL, layout_script_html
 from .movie import movie
 from .page import SOFTWARE_DPR
 from .session import INERT, MAX_SPEED, Frame, Session, inert
 from .units import UNITS, Units
 from .view import LAYERS
-from .words import EXPLAIN, scene_words, status_html
+from .words import explain, scene_words, status_html
 
 #: the screenshot's side (px). The page is asked for SHOT_PX / SOFTWARE_DPR: viser draws it at
 #: the page's pixel ratio (a software renderer's 0.75 would give SHOT_PX of it scaled up) and
@@ -63,6 +63,7 @@ class Host(Protocol):
     def set_units(self, u: Units) -> None: ...
     def reset_view(self) -> None: ...
     def set_layers(self, shown: dict[str, bool]) -> None: ...
+    def set_scale(self, scale: float) -> None: ...
 
 
 PLOT_EVERY_S = 0.1  # s between plot updates while running
@@ -154,7 +155,7 @@ def _hex(name: str) -> str:
     return "#{:02x}{:02x}{:02x}".format(*COLORS[name])
 
 
-def legend_html() -> str:
+def legend_html(scale: float = 0.0) -> str:
     rows = []
     for k, (name, label) in enumerate(
         zip(("band40", "band60", "band80"), BAND_LABELS, strict=True)
@@ -187,6 +188,11 @@ def legend_html() -> str:
             f'<span style="display:inline-block;width:28px;height:5px;background:{_hex(name)};'
             f'vertical-align:middle"></span> {label}'
         )
+    rows.append(
+        f"displacements drawn x{scale:g} (the particles moved and turned that many times)"
+        if scale > 0
+        else "displacement scale 0: the specimen undeformed"
+    )
     return '<div style="font-size:14px;line-height:1.6">' + "<br>".join(rows) + "</div>"
 
 
@@ -303,10 +309,21 @@ class Panel:
             self.layers = {
                 key: gui.add_checkbox(label, initial_value=True) for key, label in LAYERS.items()
             }
+            #: this browser's drawing only: nothing is solved again
+            self.scale_value = 0.0
+            self.scale = gui.add_slider(
+                "Displacement scale (x)",
+                min=0.0,
+                max=SCALE_MAX,
+                step=SCALE_STEP,
+                initial_value=0.0,
+                hint="the particles drawn moved by this many times their displacement and "
+                "turned by this many times their rotation; 0 = undeformed",
+            )
         with gui.add_folder("What am I seeing?", expand_by_default=False):
-            gui.add_markdown(EXPLAIN)
+            self.explain = gui.add_markdown(explain(0.0))
         with gui.add_folder("Legend"):
-            gui.add_html(legend_html())
+            self.legend = gui.add_html(legend_html(0.0))
         with gui.add_folder("Export", expand_by_default=False):
             self.csv = gui.add_button("Curve (CSV)", icon=viser.Icon.DOWNLOAD)
             self.svg = gui.add_button("Picture (SVG)", icon=viser.Icon.DOWNLOAD)
@@ -463,6 +480,18 @@ class Panel:
 
         for h in (*self.layers.values(), self.cracks_only):
             self._on_update(h)(on_layers)
+
+        @self._on_update(self.scale)
+        def _(e: viser.GuiEvent) -> None:
+            raw = received(self.scale, e)  # (any browser's own drawing: students' too)
+            if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not math.isfinite(raw):
+                return self._refuse(e, self.scale, self.scale_value, f"{raw!r} is not a number")
+            val = self.scale_value = min(SCALE_MAX, max(0.0, float(raw)))
+            if val != raw:
+                show_value(self.scale, val)
+            self.explain.content = explain(val)
+            self.legend.content = legend_html(val)
+            v.set_scale(val)
 
         @self._on_update(self.speed)
         def _(e: viser.GuiEvent) -> None:

@@ -29,8 +29,10 @@ from rigidint.model.cells import chord_ends, particle_cells
 from .inspect import Pick
 from .layers import (
     BAND_WIDTH,
+    CLASSES,
     COLORS,
     MESH_TRIANGLES,
+    Deformation,
     cell_vertex_colors,
     crack_segments,
     frame_segments,
@@ -97,6 +99,11 @@ class View:
         self._chunks: list = []  # frozen crack chunk nodes
         #: the layers shown (LAYERS), and "cracks_only": only the cracks, CRACKS_ONLY_WIDTH wide
         self.shown = dict.fromkeys(LAYERS, True) | {"cracks_only": False}
+        #: the displacement scale (layers.SCALE_MAX): 0 draws the undeformed specimen; above,
+        #: the cells, bands, cracks and highlights at scale * u (and scale * omega), each frame
+        self.scale = 0.0
+        self._deform: Deformation | None = None  # the drawn frame's (None: undeformed)
+        self._moved_cells: dict[str, viser.MeshHandle] = {}  # class -> mesh (deformed cells)
         self._make_layers()
         # the meshes' light: an ambient light of intensity pi shows a mesh's color as given
         # (three.js: ambient irradiance times albedo / pi; viser's default lights are off)
@@ -115,12 +122,16 @@ class View:
         self.drawn: dict[str, object] = {}
 
     def update(self, frame: Frame, selection: Pick | None = None) -> None:
+        scale = self.scale
+        self._deform = Deformation(frame.spec, frame.state.u, scale) if scale > 0 else None
         with self.target.atomic():
             self._update_frame(frame)
             self._update_cells(frame)
             for k, (ids, seg) in enumerate(
                 zip(frame.lines.band_ids, frame.lines.bands, strict=True)
             ):
+                if self._deform is not None:
+                    seg = self._deform.bands(ids)
                 self._update_lines(k, self.bands[k], ids, seg, Z_BANDS)
             self._update_cracks(frame)
             self._update_now(frame)
@@ -128,6 +139,11 @@ class View:
             self._apply_layers()
         self.drawn["event"] = frame.shown
         self.drawn["generation"] = frame.generation
+        self.drawn["scale"] = scale
+
+    def set_scale(self, scale: float) -> None:
+        """The displacement scale (0: undeformed); drawn with the next frame."""
+        self.scale = max(0.0, float(scale))
 
     # -- line layers: meshes of quads ----------------------------------------------------------
     def _make_layers(self) -> None:
@@ -327,7 +343,10 @@ class View:
             "now": self.shown["now"] and not only,
         }
         nodes = {
-            "cells": [self.cells] if self.cells is not None else [],
+            "cells": [
+                *([self.cells] if self.cells is not None else []),
+                *self._moved_cells.values(),
+            ],
             "bands": self.bands,
             "cracks": [*self._chunks, *([self.cracks] if self.cracks else [])],
             "now": [self.now],
@@ -341,6 +360,11 @@ class View:
 
     # -- layers --------------------------------------------------------------------------------
     def _update_cells(self, frame: Frame) -> None:
+        if self._deform is not None:
+            return self._update_moved_cells(frame, self._deform)
+        for h in self._moved_cells.values():  # (back to the undeformed cells)
+            h.remove()
+        self._moved_cells = {}
         classes = frame.classes
         key = (frame.cells, hash(tuple(classes)))  # (the cells object itself: ids get reused)
         old = self._cells_key
@@ -385,9 +409,50 @@ class View:
         self.drawn["classes"] = np.array(classes)
         self.sent["cells"] += 1
 
+    def _update_moved_cells(self, frame: Frame, moved: Deformation) -> None:
+        """The cells moved (every frame: the displacements change): one mesh per cell class
+        (one color each), in place of the undeformed cells' mesh or picture."""
+        if self.cells is not None:
+            self.cells.remove()
+            self.cells, self._cells_key = None, None
+        meshes = moved.cell_meshes(frame.cells, frame.classes)
+        for name in CLASSES:
+            h = self._moved_cells.get(name)
+            if name not in meshes:
+                if h is not None:
+                    h.remove()
+                    del self._moved_cells[name]
+                continue
+            v2, f = meshes[name]
+            v = np.column_stack([v2, np.zeros(len(v2))]).astype(np.float32)
+            if h is None:
+                self._moved_cells[name] = self.target.scene.add_mesh_simple(
+                    f"/cells_moved/{name}",
+                    v,
+                    f.astype(np.uint32),
+                    color=COLORS[name],
+                    material="toon3",
+                    side="double",
+                    cast_shadow=False,
+                    receive_shadow=False,
+                )
+            else:
+                h.vertices, h.faces = v, f.astype(np.uint32)
+        self.drawn["classes"] = np.array(frame.classes)
+        self.sent["cells"] += 1
+
     def _update_cracks(self, frame: Frame) -> None:
         ids = frame.lines.cracked
         spec = frame.spec
+        if self._deform is not None:  # every crack moves each frame: all in the tail node
+            for h in self._chunks:
+                h.remove()
+            self._chunks, self._frozen, self._crack_spec = [], np.zeros(0, np.int64), None
+            self._set(self.cracks, self._deform.cracks(ids), Z_CRACKS, self.crack_px)
+            self._tail = None  # (not the undeformed tail: sent again when the scale is 0)
+            self.sent["lines"] += 1
+            self.drawn["cracks"] = np.asarray(ids)
+            return
         if spec is not self._crack_spec or not np.isin(self._frozen, ids).all():
             for h in self._chunks:  # another specimen, or back in time: start over
                 h.remove()
@@ -430,26 +495,32 @@ class View:
         self.drawn["now"] = ids
         if key == self._now_key:
             return
-        self._now_key = key
+        self._now_key = key if self._deform is None else None
         seg = chord_ends(frame.spec, ids) if len(ids) else np.zeros((0, 2, 2))
+        if self._deform is not None:
+            seg = self._deform.chords(ids)
         self._set(self.now, seg, Z_NOW, NOW_WIDTH)
 
     def _update_selection(self, frame: Frame, sel: Pick | None) -> None:
         key = (id(frame.spec), sel)
         if key == self._sel_key:
             return
-        self._sel_key = key
+        self._sel_key = key if self._deform is None else None
         spec = frame.spec
         if sel is None:
             self._set(self.selection, np.zeros((0, 2, 2)), Z_SEL, SEL_WIDTH)
             return
+        moved = self._deform
         if sel.kind == "interface":
-            seg = chord_ends(spec, np.array([sel.id]))
+            ids = np.array([sel.id])
+            seg = chord_ends(spec, ids) if moved is None else moved.chords(ids)
         else:
             poly = particle_cells(spec, np.array([sel.id]))[0]
             if len(poly) < 3:  # clipped away: a square around the centre
                 c, r = spec.packing.x[sel.id], spec.packing.r[sel.id]
                 poly = c + r * np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], float)
+            if moved is not None:
+                poly = moved.particles(poly, np.full(len(poly), sel.id))
             seg = np.stack([poly, np.roll(poly, -1, axis=0)], axis=1)
         self._set(self.selection, seg, Z_SEL, SEL_WIDTH)
 

@@ -11,6 +11,7 @@ import viser
 
 from . import ack
 from .inspect import Pick, describe, pick
+from .layers import Deformation
 from .layout import Layout, parse_layout
 from .pacing import Pacer
 from .panel import Panel
@@ -111,7 +112,9 @@ class Viewer:
         if frame is None:
             return
         bands = np.concatenate([np.asarray(b, np.int64) for b in frame.lines.band_ids])
-        self.select(pick(frame.spec, (x, y), self.view.pick_tolerance, bands), frame.spec)
+        scale = self.view.scale  # (a deformed drawing: the click is on the moved geometry)
+        moved = Deformation(frame.spec, frame.state.u, scale) if scale > 0 else None
+        self.select(pick(frame.spec, (x, y), self.view.pick_tolerance, bands, moved), frame.spec)
 
     def select(self, sel: Pick | None, spec: object | None = None) -> None:
         with self._lock:
@@ -139,6 +142,12 @@ class Viewer:
 
     def set_layers(self, shown: dict[str, bool]) -> None:
         self.view.set_layers(shown)
+        self.redraw()
+
+    def set_scale(self, scale: float) -> None:
+        """The displacement scale of this browser's drawing (0: undeformed): the same frame
+        drawn again, nothing solved."""
+        self.view.set_scale(scale)
         self.redraw()
 
     def _on_camera(self) -> None:

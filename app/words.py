@@ -67,7 +67,7 @@ def _p(body: str) -> str:
     return f'<p style="font-size:14px;margin:0 0 0 8px;line-height:1.45">{body}</p>'
 
 
-EXPLAIN = """\
+_EXPLAIN = """\
 **Particles** are the aggregate grains, taken as rigid discs. Each is drawn as its *cell*: the
 part of the disc's influence circle (radius beta * r) that is its own. Tan: a particle that
 carries load; darker tan: one held by a support or moved by the load; light grey: one that
@@ -95,7 +95,33 @@ saw). After the peak the specimen softens.
 secant lines). They are not equal; both grow as the crack runs.
 
 **Click** a particle or an interface to see its numbers; the interfaces that crack at the shown
-event are drawn thick and yellow."""
+event are drawn thick and yellow.
+
+**Displacement scale** (Display): SCALE_WORDS"""
+
+
+def scale_words(scale: float) -> str:
+    """What the displacement scale does, at ``scale``."""
+    if scale <= 0:
+        return (
+            "now 0: the specimen is drawn undeformed, as in the paper's figures. Above 0 the "
+            "particles are drawn moved by that many times their displacement, and turned by "
+            "that many times their rotation about their centres."
+        )
+    return (
+        f"now x{scale:g}: each particle is drawn moved by {scale:g} times its displacement and "
+        f"turned by {scale:g} times its rotation about its centre, so the cracks' opening shows "
+        "(magnified; the specimen's outline, supports and notch stay where they were). "
+        "Only the picture changes: the run and the numbers are the same. 0 draws it undeformed."
+    )
+
+
+def explain(scale: float = 0.0) -> str:
+    """ "What am I seeing?" at the displacement scale ``scale``."""
+    return _EXPLAIN.replace("SCALE_WORDS", scale_words(scale))
+
+
+EXPLAIN = explain(0.0)
 
 
 def scene_words(scene, spec, u: Units) -> str:

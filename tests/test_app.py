@@ -1257,3 +1257,53 @@ def test_the_movie_is_every_event_beside_the_curve(app):
         assert first.shape[1] > 2 * first.shape[0]  # the curve beside the picture
         again = iio.imread(io.BytesIO(gif([first, picture(f, sim, 5, US)])), index=None)
         assert np.array_equal(again[1], frames[5][..., : again.shape[-1]])
+
+
+def test_the_displacement_scale_moves_the_drawing_only(app):
+    """The displacement scale draws each cell moved by scale * u and turned by scale * omega
+    about its centre, the bands between the moved centres; it solves nothing and adds no
+    ghost; 0 draws the undeformed cells again; the help and the legend say the scale."""
+    from rigidint_app.layers import CLASSES, build_cells
+
+    s, v = app.shared, app.viewer
+    s.step(40)
+    assert s.wait_idle(60)
+    runs, frames, history = dict(s.pipeline.runs), s.frames, s.history()
+    glb = v.view.cells
+    v.panel.scale.value = 1000.0
+    assert s.wait_idle(20) and v.caught_up
+    assert s.history() == history and dict(s.pipeline.runs) == runs and not s.last_frame.ghosts
+    assert s.frames == frames  # the same frame, drawn again by this viewer only
+    sim, st = reference(SCENE, 40, 40)
+    spec = sim.specimen
+    cells = build_cells(spec)
+    x, u = spec.packing.x, st.u
+    a = 1000.0 * u[cells.owner, 2]
+    d = cells.vertices - x[cells.owner]
+    want = (
+        x[cells.owner]
+        + 1000.0 * u[cells.owner, :2]
+        + np.column_stack(
+            [np.cos(a) * d[:, 0] - np.sin(a) * d[:, 1], np.sin(a) * d[:, 0] + np.cos(a) * d[:, 1]]
+        )
+    )
+    classes = cell_classes(spec, st.active)[cells.owner]
+    moved = v.view._moved_cells
+    assert v.view.cells is None and set(moved) == set(classes) <= set(CLASSES)
+    for name, h in moved.items():
+        got = np.asarray(h.vertices)[:, :2]
+        assert np.allclose(got, want[classes == name], atol=1e-5)  # (float32 on the wire)
+    shift = np.abs(want - cells.vertices).max()
+    assert shift > 0.1  # in: visibly moved (u about 2e-4 in at event 40)
+    c = 0.5 * (x + 1000.0 * u[:, :2])
+    for b in range(3):
+        ids = v.view.drawn[f"band{b}"]
+        if len(ids):
+            centres = np.asarray(v.view.bands[b].vertices).reshape(-1, 4, 3).mean(axis=1)[:, :2]
+            assert np.allclose(centres, c[spec.i[ids]] + c[spec.j[ids]], atol=1e-4)
+    assert "x1000" in v.panel.explain.content and "x1000" in v.panel.legend.content
+    v.panel.scale.value = 0.0
+    assert s.wait_idle(20) and v.caught_up
+    assert not v.view._moved_cells and v.view.cells is not None and v.view.cells is not glb
+    assert "now 0" in v.panel.explain.content and "undeformed" in v.panel.legend.content
+    assert_true_picture(app)

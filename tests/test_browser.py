@@ -820,6 +820,17 @@ def test_lesson_2_the_crack_band_and_the_long_tail(browser, servers):
     assert st.cracked[q] and qt != 0.0 and spec.m > 0
     page.get_by_label("Cracks only").uncheck()
     wait_for(lambda: v.view.cells.visible, 20, "the cells again")
+    box = number_box(page, "Displacement scale")  # the crack band opens, magnified
+    box.fill("1000")
+    box.press("Enter")
+    page.get_by_text("displacements drawn x1000").first.wait_for(timeout=10000)
+    wait_for(lambda: v.view.drawn.get("scale") == 1000.0, 20, "the deformed drawing")
+    gaps = st.opening[st.cracked & ~st.gone]  # the cracks open, the rest barely moves
+    intact = np.abs(st.opening[~st.cracked & ~st.gone])
+    assert np.median(gaps) > 10 * np.median(intact)
+    box.fill("0")
+    box.press("Enter")
+    wait_for(lambda: v.view.cells is not None and v.view.cells.visible, 20, "undeformed")
 
 
 def test_lesson_3_beta_and_the_gradation(browser, servers):
@@ -847,3 +858,44 @@ def test_lesson_3_beta_and_the_gradation(browser, servers):
     wait_for(lambda: v.session.scene.get("particles.gradation") == "fuller", 30, "fuller")
     page.get_by_text(re.compile(r"Fuller grading")).first.wait_for(timeout=20000)
     wait_for(lambda: not v.panel.inputs["particles.d_max"].disabled, 20, "the Fuller sizes")
+
+
+def test_the_displacement_scale_moves_the_drawn_cells_and_0_is_undeformed(browser, servers):
+    """The Display folder's displacement scale, typed in the page: the cells' vertices sent are
+    moved by scale * u and turned by scale * omega about their centres (an independent
+    simulation's state), the picture changes and the legend says the scale; 0 gives back the
+    undeformed picture, pixel for pixel."""
+    from rigidint_app.layers import build_cells
+
+    srv = servers()
+    page, v = open_page(browser, srv, query=FIXED_DPR)
+    v.session.step(40)
+    wait_status(page, r"Event 40 of 40\b")
+    wait_for(lambda: v.caught_up, 30, "the frame sent")
+    before = settled_canvas(page)
+    box = number_box(page, "Displacement scale")
+    box.fill("1500")
+    box.press("Enter")
+    wait_for(lambda: v.view.drawn.get("scale") == 1500.0 and v.caught_up, 30, "the scale drawn")
+    page.get_by_text("displacements drawn x1500").first.wait_for(timeout=10000)
+    sim = rigidint.Simulation(v.session.last_frame.scene)
+    for _ in range(40):
+        sim.step()
+    spec, u = sim.specimen, sim.state(40).u
+    cells = build_cells(spec)
+    o, x = cells.owner, spec.packing.x[cells.owner]
+    a, d = 1500.0 * u[o, 2], cells.vertices - x
+    want = x + 1500.0 * u[o, :2]
+    want += np.column_stack([np.cos(a) * d[:, 0] - np.sin(a) * d[:, 1],
+                             np.sin(a) * d[:, 0] + np.cos(a) * d[:, 1]])  # fmt: skip
+    sent = v.view._moved_cells["particle"]
+    mine = v.session.last_frame.classes[o] == "particle"
+    assert np.allclose(np.asarray(sent.vertices)[:, :2], want[mine], atol=1e-5)
+    moved = settled_canvas(page)
+    assert (np.abs(moved - before).max(axis=-1) > 24).mean() > 0.01  # the cells moved
+    box.fill("0")
+    box.press("Enter")
+    wait_for(lambda: v.view.drawn.get("scale") == 0.0 and v.caught_up, 30, "undeformed")
+    back = settled_canvas(page)
+    differ = np.abs(back - before).max(axis=-1) > 24
+    assert differ.mean() < 1e-4, f"{differ.mean():.2%} of the pixels differ"
