@@ -12,6 +12,7 @@ docs/security.md): a browser that has not given the token never reaches the expl
 from __future__ import annotations
 
 import ctypes
+import functools
 import gc
 import ipaddress
 import socket
@@ -33,6 +34,7 @@ from rigidint.solve.engine import State
 from .gate import origin
 from .layers import MESH_TRIANGLES, cell_classes, shared_cell_image, shared_cells
 from .page import Server, make_server
+from .panel import warm_icons
 from .presenter import Presenter
 from .session import Session
 from .viewer import Viewer
@@ -167,8 +169,14 @@ class App:
         self._spare: tuple[Pipeline, Simulation, State] | None = None
         self._refill: threading.Timer | None = None
         self._closed = False
+        #: set once the scene's stages are built (at once when ``pipeline`` is given; else by
+        #: ``built`` or ``build_failed``, from build_app's thread): sessions made before it
+        #: wait for it, not build the scene again
+        self._built = threading.Event()
+        self.build_error: BaseException | None = None
         if pipeline is not None:
             self._make_spare()
+            self._built.set()
         self.viewers: dict[int | None, Viewer] = {}
         self.sessions: dict[int | None, Session] = {}  # by client id (private) or None (shared)
         #: who may change the shared session (None: private sessions)
@@ -206,6 +214,36 @@ class App:
             if self._spare is None:
                 self._spare = spare
 
+    def built(self, pipeline: Pipeline) -> None:
+        """The scene's stages are built (``build_app(..., background=True)``): sessions that
+        wait start from them."""
+        self._pipeline = pipeline
+        self._make_spare()
+        self._built.set()
+
+    def build_failed(self, error: BaseException) -> None:
+        """The scene could not be built: waiting sessions build it themselves (and say why)."""
+        self.build_error = error
+        self._built.set()
+
+    def wait_built(self, timeout: float | None = None) -> None:
+        """Wait until the scene is built; raise what its build raised."""
+        self._built.wait(timeout)
+        if self.build_error is not None:
+            raise self.build_error
+
+    def _ready_for(self, session: Session) -> tuple[Simulation, State] | None:
+        """(In ``session``'s worker, before its first build) wait for the explorer's build,
+        then start ``session`` from it: the spare simulation, else a copy of its stages."""
+        self._built.wait()
+        spare = self._take_spare()
+        if spare is not None:
+            session.pipeline = spare[0]
+            return spare[1], spare[2]
+        if self._pipeline is not None:
+            session.pipeline = self._pipeline.copy()
+        return None
+
     def _take_spare(self) -> tuple[Pipeline, Simulation, State] | None:
         """The spare simulation (None if there is none); another is built SPARE_AFTER_S later
         (not at once: the browser that took this one is drawing its first picture)."""
@@ -219,6 +257,10 @@ class App:
         return spare
 
     def _new_session(self) -> Session:
+        if not self._built.is_set():  # (the scene is being built: the session waits for it)
+            s = Session(self.scene, **self._kw)  # type: ignore[arg-type]
+            s.prepare = functools.partial(self._ready_for, s)
+            return s.start()
         spare = self._take_spare()
         s = Session(self.scene, ready=spare[1:] if spare else None, **self._kw)  # type: ignore[arg-type]
         if spare is not None:
@@ -300,6 +342,7 @@ def build_app(
     speed: float = 20.0,
     fps: float = 30.0,
     presenter_token: str | None = None,
+    background: bool = False,
 ) -> App:
     """Set up the explorer on ``server`` (from ``make_server``; default scene:
     ``default_scene_name()``), and let browsers in: with ``token``, only those that give it;
@@ -309,15 +352,31 @@ def build_app(
     any browser comes; every session starts from that build. Sessions open paused at event 0
     (``autorun=True``: running); ``speed`` is in events per second. A shared session's
     presenter token is ``presenter_token`` (None: a new one, ``app.presenter.token``).
+
+    ``background=True`` (``serve``): browsers are let in at once and get their panel (the
+    status says the specimen is being built) while a thread builds it; ``app.wait_built()``
+    raises what that build raised. A browser opened while the server starts then sees the
+    explorer's panel at once, not viser's empty one, and its first picture as soon as the
+    specimen is built.
     """
     scene = scene or open_scene(scene_path)
+    # the buttons' icons, read while the specimen is built (the first browser's panel waited
+    # for them: rigidint_app.panel.warm_icons)
+    icons = threading.Thread(target=warm_icons, name="rigidint-icons", daemon=True)
+    icons.start()
     pipeline = Pipeline()
-    # what every browser draws first, built before any browser comes: the cells, and a large
-    # specimen's picture of them at event 0 (its particles: spec.kept)
-    spec = pipeline.specimen(scene)
-    cells = shared_cells(spec)
-    if len(cells.faces) > MESH_TRIANGLES:
-        shared_cell_image(cells, cell_classes(spec, spec.kept), spec)
+
+    def prepare() -> None:
+        # what every browser draws first, built before any browser comes: the cells, and a
+        # large specimen's picture of them at event 0 (its particles: spec.kept)
+        spec = pipeline.specimen(scene)
+        cells = shared_cells(spec)
+        if len(cells.faces) > MESH_TRIANGLES:
+            shared_cell_image(cells, cell_classes(spec, spec.kept), spec)
+
+    if not background:
+        prepare()
+        icons.join()
     server.scene.set_up_direction("+y")
     server.scene.world_axes.visible = False
     server.scene.configure_environment_map(hdri=None)
@@ -327,7 +386,7 @@ def build_app(
     # a browser cannot open a share tunnel (the gate drops its request): no button for it (the
     # panel's own theme says so too)
     server.gui.configure_theme(show_share_button=False)
-    return App(
+    app = App(
         server,
         scene,
         sessions=sessions,
@@ -336,9 +395,21 @@ def build_app(
         autorun=autorun,
         speed=speed,
         fps=fps,
-        pipeline=pipeline,
+        pipeline=None if background else pipeline,
         presenter_token=presenter_token,
     )
+    if background:
+
+        def build() -> None:
+            try:
+                prepare()
+            except BaseException as e:  # (RigidintError, or a bug: serve reports it)
+                app.build_failed(e)
+                return
+            app.built(pipeline)
+
+        threading.Thread(target=build, name="rigidint-build", daemon=True).start()
+    return app
 
 
 def share_url(server: viser.ViserServer, timeout: float = 20.0) -> str | None:
@@ -387,8 +458,14 @@ def serve(
     server = make_server(host, port)
     try:
         app = build_app(
-            server, scene=scene, sessions=sessions, token=token, allow_origins=allow_origins
+            server,
+            scene=scene,
+            sessions=sessions,
+            token=token,
+            allow_origins=allow_origins,
+            background=True,  # (a page opened meanwhile gets its panel at once)
         )
+        app.wait_built()  # (a scene that cannot be built fails here, before the URL is printed)
         public = share_url(server) if share else None
     except BaseException:
         server.stop()

@@ -176,6 +176,9 @@ class Session:
         self._generation = 0
         self._last_state: tuple[Simulation, int, State] | None = None
         self._ready = ready
+        #: called by the worker before its first build (rigidint_app.explorer: wait for the
+        #: explorer's own build of the scene, and take ``ready`` and ``pipeline`` from it)
+        self.prepare: Callable[[], tuple[Simulation, State] | None] | None = None
         self._thread = threading.Thread(target=self._loop, name="rigidint-session", daemon=True)
 
     def start(self) -> Session:
@@ -372,6 +375,9 @@ class Session:
                 running, speed = self._running, self._speed
             if clear:
                 self._ghosts.clear()
+            if self.prepare is not None:
+                prepare, self.prepare = self.prepare, None
+                self._ready = prepare()
             if pending is not None:
                 dirty |= self._build(pending)
             elif reset and self._sim is not None:

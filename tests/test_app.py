@@ -1307,3 +1307,51 @@ def test_the_displacement_scale_moves_the_drawing_only(app):
     assert not v.view._moved_cells and v.view.cells is not None and v.view.cells is not glb
     assert "now 0" in v.panel.explain.content and "undeformed" in v.panel.legend.content
     assert_true_picture(app)
+
+
+def test_a_browser_that_comes_while_the_server_builds_gets_its_panel_then_the_build(
+    monkeypatch,
+):
+    """``build_app(..., background=True)`` (``rigidint serve``) lets a browser in at once: its
+    panel says the specimen is being built, and its session starts from the explorer's own
+    build (the packing made once) at event 0; a scene that cannot be built makes
+    ``wait_built`` raise the build's error."""
+    import threading
+
+    from rigidint.pipeline import Pipeline
+
+    gate = threading.Event()
+    real = Pipeline.specimen
+
+    def slow(self, scene):
+        gate.wait(30)  # (the build holds here until the browser is in)
+        return real(self, scene)
+
+    monkeypatch.setattr(Pipeline, "specimen", slow)
+    server = make_server("127.0.0.1", 0)
+    a = build_app(server, background=True)
+    try:
+        assert server.gate.ready  # browsers are let in while it builds
+        v = a.attach(server)
+        assert "Building the specimen" in v.panel.status.content
+        assert v.session.last_frame is None and not a._built.is_set()
+        gate.set()
+        a.wait_built(30)
+        assert v.session.wait_frames(1, 30)
+        f = v.session.last_frame
+        assert f.shown == 0 and "Event 0 of 1" in v.panel.status.content
+        assert v.session.pipeline.runs["packing"] == 1  # the explorer's packing, not its own
+        assert_true_picture(SimpleNamespace(shared=v.session, viewer=v))
+    finally:
+        gate.set()
+        a.close()
+        server.stop()
+    bad = SCENE.with_values(**{"specimen.height": 0.05})  # (its discs do not fit)
+    server = make_server("127.0.0.1", 0)
+    try:
+        a = build_app(server, scene=bad, background=True)
+        with pytest.raises(RigidintError):
+            a.wait_built(60)
+        a.close()
+    finally:
+        server.stop()
