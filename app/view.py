@@ -11,6 +11,10 @@ The browser rebuilds a node's whole geometry on every update. Cracks only accumu
 a run goes on, so they are kept in chunks: full chunks stay as they are, only the newest (small)
 chunk is sent each frame. ``drawn`` mirrors what the browser's nodes hold (interface ids per
 layer), so tests compare it with the engine's state at the shown event.
+
+A displacement scale above 0 (``set_scale``) draws the specimen deformed: the cells moved by
+scale * u and turned by scale * omega about their centres (one mesh per cell class, sent each
+frame), the bands between the moved centres, every crack in one node (all move each frame).
 """
 
 from __future__ import annotations
