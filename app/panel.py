@@ -27,14 +27,14 @@ from .ack import ACK_LABEL, ack_script_html, parse_ack, with_frame
 from .exponent import exponent_script_html
 from .guard import received
 from .inspect import Pick
-from .layers import BAND_LABELS, BAND_WIDTH, COLORS
+from .layers import BAND_LABELS, BAND_WIDTH, COLORS, SCALE_MAX, SCALE_STEP
 from .layout import LAYOUT_LABEL, layout_script_html
 from .movie import movie
 from .page import SOFTWARE_DPR
 from .session import INERT, MAX_SPEED, Frame, Session, inert
 from .units import UNITS, Units
 from .view import LAYERS
-from .words import EXPLAIN, scene_words, status_html
+from .words import explain, scene_words, status_html
 
 #: the screenshot's side (px). The page is asked for SHOT_PX / SOFTWARE_DPR: viser draws it at
 #: the page's pixel ratio (a software renderer's 0.75 would give SHOT_PX of it scaled up) and
@@ -63,6 +63,7 @@ class Host(Protocol):
     def set_units(self, u: Units) -> None: ...
     def reset_view(self) -> None: ...
     def set_layers(self, shown: dict[str, bool]) -> None: ...
+    def set_scale(self, scale: float) -> None: ...
 
 
 PLOT_EVERY_S = 0.1  # s between plot updates while running
@@ -133,6 +134,37 @@ MATERIAL_CHOICES = (
 )
 
 
+#: the icons of the panel's buttons
+ICONS = (
+    viser.Icon.PLAYER_PLAY,
+    viser.Icon.PLAYER_PAUSE,
+    viser.Icon.PLAYER_TRACK_NEXT,
+    viser.Icon.PLAYER_TRACK_PREV,
+    viser.Icon.REFRESH,
+    viser.Icon.ERASER,
+    viser.Icon.FOCUS_CENTERED,
+    viser.Icon.DOWNLOAD,
+    viser.Icon.DEVICE_FLOPPY,
+    viser.Icon.CAMERA,
+    viser.Icon.MOVIE,
+)
+
+
+def warm_icons() -> None:
+    """Read the buttons' icons once, before any browser comes: viser reads an icon from its
+    zip of 47,000 icons the first time it is used (and keeps it), which took the first
+    browser's panel 1.9 s at load 14 (11 icons, 0.3 s each; the panels after it take none)."""
+    try:
+        from viser._icons import svg_from_icon  # (viser 1.1; its own cache keeps them)
+    except ImportError:
+        return
+    for icon in ICONS:
+        try:
+            svg_from_icon(icon)
+        except Exception:  # (an icon this viser does not have: the button reads it itself)
+            pass
+
+
 def show_value(handle, value: Any) -> None:
     """Put ``value`` in ``handle`` and send it to its browser(s), without calling its callbacks
     (and even when the server already holds it: the browser may show what it typed)."""
@@ -154,7 +186,7 @@ def _hex(name: str) -> str:
     return "#{:02x}{:02x}{:02x}".format(*COLORS[name])
 
 
-def legend_html() -> str:
+def legend_html(scale: float = 0.0) -> str:
     rows = []
     for k, (name, label) in enumerate(
         zip(("band40", "band60", "band80"), BAND_LABELS, strict=True)
@@ -187,6 +219,11 @@ def legend_html() -> str:
             f'<span style="display:inline-block;width:28px;height:5px;background:{_hex(name)};'
             f'vertical-align:middle"></span> {label}'
         )
+    rows.append(
+        f"displacements drawn x{scale:g} (the particles moved and turned that many times)"
+        if scale > 0
+        else "displacement scale 0: the specimen undeformed"
+    )
     return '<div style="font-size:14px;line-height:1.6">' + "<br>".join(rows) + "</div>"
 
 
@@ -303,10 +340,21 @@ class Panel:
             self.layers = {
                 key: gui.add_checkbox(label, initial_value=True) for key, label in LAYERS.items()
             }
+            #: this browser's drawing only: nothing is solved again
+            self.scale_value = 0.0
+            self.scale = gui.add_slider(
+                "Displacement scale (x)",
+                min=0.0,
+                max=SCALE_MAX,
+                step=SCALE_STEP,
+                initial_value=0.0,
+                hint="the particles drawn moved by this many times their displacement and "
+                "turned by this many times their rotation; 0 = undeformed",
+            )
         with gui.add_folder("What am I seeing?", expand_by_default=False):
-            gui.add_markdown(EXPLAIN)
+            self.explain = gui.add_markdown(explain(0.0))
         with gui.add_folder("Legend"):
-            gui.add_html(legend_html())
+            self.legend = gui.add_html(legend_html(0.0))
         with gui.add_folder("Export", expand_by_default=False):
             self.csv = gui.add_button("Curve (CSV)", icon=viser.Icon.DOWNLOAD)
             self.svg = gui.add_button("Picture (SVG)", icon=viser.Icon.DOWNLOAD)
@@ -463,6 +511,18 @@ class Panel:
 
         for h in (*self.layers.values(), self.cracks_only):
             self._on_update(h)(on_layers)
+
+        @self._on_update(self.scale)
+        def _(e: viser.GuiEvent) -> None:
+            raw = received(self.scale, e)  # (any browser's own drawing: students' too)
+            if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not math.isfinite(raw):
+                return self._refuse(e, self.scale, self.scale_value, f"{raw!r} is not a number")
+            val = self.scale_value = min(SCALE_MAX, max(0.0, float(raw)))
+            if val != raw:
+                show_value(self.scale, val)
+            self.explain.content = explain(val)
+            self.legend.content = legend_html(val)
+            v.set_scale(val)
 
         @self._on_update(self.speed)
         def _(e: viser.GuiEvent) -> None:
