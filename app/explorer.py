@@ -32,6 +32,7 @@ from rigidint.solve.engine import State
 
 from .gate import origin
 from .layers import MESH_TRIANGLES, cell_classes, shared_cell_image, shared_cells
+from .meshes3d import NO_CELLS, is_3d
 from .page import Server, make_server
 from .presenter import Presenter
 from .session import Session
@@ -315,7 +316,7 @@ def build_app(
     # what every browser draws first, built before any browser comes: the cells, and a large
     # specimen's picture of them at event 0 (its particles: spec.kept)
     spec = pipeline.specimen(scene)
-    cells = shared_cells(spec)
+    cells = NO_CELLS if is_3d(spec) else shared_cells(spec)  # (3D: rigidint_app.view3d)
     if len(cells.faces) > MESH_TRIANGLES:
         shared_cell_image(cells, cell_classes(spec, spec.kept), spec)
     server.scene.set_up_direction("+y")

@@ -34,7 +34,9 @@ from .page import SOFTWARE_DPR
 from .session import INERT, MAX_SPEED, Frame, Session, inert
 from .units import UNITS, Units
 from .view import LAYERS
+from .view3d import LAYERS as LAYERS3D
 from .words import EXPLAIN, scene_words, status_html
+from .words3d import EXPLAIN3D, legend3d_html
 
 #: the screenshot's side (px). The page is asked for SHOT_PX / SOFTWARE_DPR: viser draws it at
 #: the page's pixel ratio (a software renderer's 0.75 would give SHOT_PX of it scaled up) and
@@ -53,6 +55,7 @@ class Host(Protocol):
     is_presenter: bool
     #: the classroom address (a QR code of it shows in the presenter's panel); None: not given
     class_url: str | None
+    dimension: int  # 2 or 3: the scene's (3: the 3D view, with its section plane)
 
     def allowed(self, e: viser.GuiEvent | None) -> bool: ...
     def on_ack(self, k: int, frame_s: float = 0.0) -> None: ...
@@ -63,6 +66,7 @@ class Host(Protocol):
     def set_units(self, u: Units) -> None: ...
     def reset_view(self) -> None: ...
     def set_layers(self, shown: dict[str, bool]) -> None: ...
+    def set_section(self, cut: float) -> None: ...
 
 
 PLOT_EVERY_S = 0.1  # s between plot updates while running
@@ -296,17 +300,32 @@ class Panel:
                 initial_value=False,
                 hint="the P-w plot beside the specimen, large text (or ?present=1)",
             )
+            three = viewer.dimension == 3
             self.cracks_only = gui.add_checkbox(
-                "Cracks only", initial_value=False, hint="only the cracks, drawn wide"
+                "Cracks only",
+                initial_value=False,
+                hint="only the cracked facets" if three else "only the cracks, drawn wide",
             )
-            #: one checkbox per layer of the view (rigidint_app.view.LAYERS)
+            #: one checkbox per layer of the view (rigidint_app.view.LAYERS, view3d's in 3D)
             self.layers = {
-                key: gui.add_checkbox(label, initial_value=True) for key, label in LAYERS.items()
+                key: gui.add_checkbox(label, initial_value=True)
+                for key, label in (LAYERS3D if three else LAYERS).items()
             }
+            #: 3D: the section plane (the fraction of the depth cut away, in front)
+            self.section: viser.GuiSliderHandle | None = None
+            if three:
+                self.section = gui.add_slider(
+                    "Section (% of the depth cut away)",
+                    min=0,
+                    max=95,
+                    step=1,
+                    initial_value=0,
+                    hint="hides the spheres and facets in front of the plane, to look inside",
+                )
         with gui.add_folder("What am I seeing?", expand_by_default=False):
-            gui.add_markdown(EXPLAIN)
+            gui.add_markdown(EXPLAIN3D if three else EXPLAIN)
         with gui.add_folder("Legend"):
-            gui.add_html(legend_html())
+            gui.add_html(legend3d_html() if three else legend_html())
         with gui.add_folder("Export", expand_by_default=False):
             self.csv = gui.add_button("Curve (CSV)", icon=viser.Icon.DOWNLOAD)
             self.svg = gui.add_button("Picture (SVG)", icon=viser.Icon.DOWNLOAD)
@@ -317,6 +336,8 @@ class Panel:
                 icon=viser.Icon.MOVIE,
                 hint="every event beside the P-w curve, drawn on the server (MP4 with ffmpeg)",
             )
+        if three:  # (the SVG picture and the movie draw a 2D specimen)
+            self.svg.visible = self.movie.visible = False
         self.lock: viser.GuiCheckboxHandle | None = None
         self.qr: viser.GuiHtmlHandle | None = None
         if viewer.shared:
@@ -463,6 +484,15 @@ class Panel:
 
         for h in (*self.layers.values(), self.cracks_only):
             self._on_update(h)(on_layers)
+
+        if self.section is not None:
+            section = self.section
+
+            @self._on_update(section)
+            def _(e: viser.GuiEvent) -> None:  # (this viewer's display: a student's too)
+                raw = received(section, e)
+                if isinstance(raw, (int, float)) and math.isfinite(raw):
+                    v.set_section(min(95.0, max(0.0, float(raw))) / 100.0)
 
         @self._on_update(self.speed)
         def _(e: viser.GuiEvent) -> None:

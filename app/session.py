@@ -33,6 +33,7 @@ from rigidint.solve.engine import State
 from rigidint.solve.events import Event
 
 from .layers import Cells, Lines, build_lines, cell_classes, shared_cells
+from .meshes3d import NO_CELLS, is_3d, lines3d
 
 GHOSTS = 3  # previous runs whose curves stay on the plots
 #: sessions that build a simulation or draw a frame at the same time, at most: the rest wait
@@ -516,6 +517,8 @@ class Session:
         return ev is not None
 
     def cells_of(self, spec: Specimen) -> Cells:
+        if is_3d(spec):  # (the 3D view draws spheres or power cells itself)
+            return NO_CELLS
         return shared_cells(spec)  # (built once for every session: layers.shared_cells)
 
     @_slotted
@@ -542,7 +545,7 @@ class Session:
             spec=spec,
             cells=cells,
             classes=cell_classes(spec, state.active),
-            lines=build_lines(spec, state),
+            lines=lines3d(spec, state) if is_3d(spec) else build_lines(spec, state),
             state=state,
             history=history,
             shown=shown,

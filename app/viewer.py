@@ -12,12 +12,15 @@ import viser
 from . import ack
 from .inspect import Pick, describe, pick
 from .layout import Layout, parse_layout
+from .meshes3d import dimension_of, is_3d
 from .pacing import Pacer
 from .panel import Panel
+from .pick3d import describe3d
 from .presenter import Presenter
 from .session import Frame, Session
 from .units import US, Units
 from .view import View
+from .view3d import View3D
 
 
 class Viewer:
@@ -36,7 +39,13 @@ class Viewer:
         self._selection: Pick | None = None
         self._sel_spec: object | None = None  # the specimen the selection belongs to
         self.pacer: Pacer[Frame] = Pacer(self._send)
-        self.view = View(target, on_click=self.click)
+        #: 2 or 3: the scene's (a 3D scene gets the 3D view, rigidint_app.view3d)
+        self.dimension = dimension_of(session.scene)
+        self.view: View | View3D = (
+            View3D(target, on_pick=self.select)
+            if self.dimension == 3
+            else View(target, on_click=self.click)
+        )
         self.panel = Panel(self)
         if presenter is not None:
             self.set_view_only(presenter.view_only(self))
@@ -113,6 +122,12 @@ class Viewer:
         bands = np.concatenate([np.asarray(b, np.int64) for b in frame.lines.band_ids])
         self.select(pick(frame.spec, (x, y), self.view.pick_tolerance, bands), frame.spec)
 
+    def set_section(self, cut: float) -> None:
+        """3D: cut away the fraction ``cut`` of the depth (rigidint_app.view3d)."""
+        if isinstance(self.view, View3D):
+            self.view.set_section(cut)
+            self.redraw()
+
     def select(self, sel: Pick | None, spec: object | None = None) -> None:
         with self._lock:
             self._selection = sel
@@ -128,6 +143,8 @@ class Viewer:
         sel = self._selection
         if sel is None:
             return "Click a particle or an interface."
+        if is_3d(frame.spec):
+            return describe3d(frame.spec, frame.state, frame.history, sel, self.units)
         return describe(frame.spec, frame.state, frame.history, sel, self.units)
 
     def set_units(self, u: Units) -> None:

@@ -1,0 +1,240 @@
+"""What the 3D explorer draws, as plain arrays: the spheres (one template mesh and its
+instances), the facets of a set of interfaces as one triangle mesh, the power cells, the
+prism's frame, and what a section plane keeps.
+
+Nothing here knows about viser (``rigidint_app.view3d`` sends these arrays). Coordinates are
+the specimen's (in): x = width, y = height (the loading axis), z = depth; the prism is
+[0, W] x [0, H] x [0, D]. A facet is its power polygon when the network has polygons, else the
+chord circle (radius sqrt(R_i^2 - a_i^2), R = beta r, centred at c, normal n).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+
+from rigidint.model.cells import force_levels
+from rigidint.model.specimen import Specimen
+from rigidint.solve.engine import State
+
+from .layers import Cells, Lines
+
+SPHERE_SUBDIVISIONS = 1  # an icosphere of 80 triangles per sphere
+SPHERE_SCALE = 0.8  # spheres are drawn at this fraction of their radius: the facets show
+CELL_SCALE = 0.9  # power cells are drawn shrunk toward their centre: the gaps outline them
+CIRCLE_POINTS = 12  # points of a chord facet's circle
+SECTION_MAX = 0.95  # the section slider cuts away at most this fraction of the depth
+
+
+def dimension_of(scene) -> int:
+    """2 or 3: the scene's ``specimen.dimension`` (2 when the scene has none)."""
+    return int(scene.values.get("specimen", {}).get("dimension", 2))
+
+
+def is_3d(spec: Specimen) -> bool:
+    return spec.packing.x.shape[1] == 3
+
+
+def prism(spec: Specimen) -> tuple[float, float, float]:
+    """(W, H, D), in."""
+    p = spec.packing
+    # (Packing.depth is the 3D packing's field; a packing without it is a 2D one)
+    return float(p.width), float(p.height), float(getattr(p, "depth", 0.0))
+
+
+#: a 3D specimen's Frame.cells (the 3D view draws its spheres or power cells itself)
+NO_CELLS = Cells(np.zeros((0, 2)), np.zeros((0, 3), np.int64), np.zeros(0, np.int64), [])
+
+
+def lines3d(spec: Specimen, state: State) -> Lines:
+    """A 3D state's layers for the Frame: the interfaces of each force level and the cracked
+    ones (no 2D segments: the 3D view draws their facets)."""
+    ids = force_levels(state.ratio, state.cracked, state.gone)
+    none = np.zeros((0, 2, 2))
+    return Lines(
+        bands=(none, none, none),
+        band_ids=tuple(ids),  # type: ignore[arg-type]
+        cracked=np.flatnonzero(state.cracked & ~state.gone),
+        cracks=none,
+    )
+
+
+@lru_cache(maxsize=4)
+def unit_sphere(subdivisions: int = SPHERE_SUBDIVISIONS) -> tuple[np.ndarray, np.ndarray]:
+    """An icosphere of radius 1: vertices (V, 3) float32, faces (F, 3) uint32 (read-only)."""
+    import trimesh
+
+    s = trimesh.creation.icosphere(subdivisions=subdivisions)
+    v = np.asarray(s.vertices, np.float32)
+    f = np.asarray(s.faces, np.uint32)
+    v.flags.writeable = f.flags.writeable = False
+    return v, f
+
+
+def tangent_frame(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(t1, t2), each (M, 3), for unit normals n (M, 3): t1 = unit(n x e_k), e_k the axis of
+    the smallest |n_k| (the lowest k on ties), t2 = n x t1 (the network's frame)."""
+    n = np.asarray(n, float).reshape(-1, 3)
+    k = np.argmin(np.abs(n), axis=1)
+    t1 = np.cross(n, np.eye(3)[k])
+    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+    return t1, np.cross(n, t1)
+
+
+def _ragged(offsets: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For polygons ``rows`` of a ragged array with ``offsets``: their new offsets and the
+    indices of their vertices."""
+    start, stop = offsets[rows], offsets[rows + 1]
+    counts = stop - start
+    new = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    idx = np.arange(new[-1]) - np.repeat(new[:-1] - start, counts)
+    return new, idx.astype(np.int64)
+
+
+def facet_polygons(spec: Specimen, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The facets of the specimen's interfaces ``ids``: offsets (k+1,) int64 and vertices
+    (V, 3) float64, in (counter-clockwise about n)."""
+    ids = np.asarray(ids, np.int64)
+    net = spec.network
+    rows = spec.network_id[ids]
+    polys = getattr(net, "polygons", None)  # (the 3D network's field: None for chords)
+    if polys is not None:
+        offsets, idx = _ragged(np.asarray(polys.offsets, np.int64), rows)
+        return offsets, np.asarray(polys.vertices, float)[idx]
+    c, n = net.c[rows], net.n[rows]
+    R = net.beta * spec.packing.r[spec.i[ids]]
+    rho = np.sqrt(np.maximum(R**2 - net.a_i[rows] ** 2, 0.0))
+    t1, t2 = tangent_frame(n)
+    ang = np.linspace(0.0, 2 * np.pi, CIRCLE_POINTS, endpoint=False)
+    v = c[:, None, :] + rho[:, None, None] * (
+        np.cos(ang)[None, :, None] * t1[:, None, :] + np.sin(ang)[None, :, None] * t2[:, None, :]
+    )
+    offsets = np.arange(len(ids) + 1, dtype=np.int64) * CIRCLE_POINTS
+    return offsets, v.reshape(-1, 3)
+
+
+def fan(offsets: np.ndarray, vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Convex polygons (offsets, vertices) as one mesh of triangle fans: vertices (V, 3)
+    float32, faces (F, 3) uint32; no polygon: one degenerate triangle (a mesh node needs
+    one)."""
+    counts = np.diff(offsets)
+    tri = np.maximum(counts - 2, 0)
+    total = int(tri.sum())
+    if total == 0:
+        return np.zeros((3, 3), np.float32), np.array([[0, 1, 2]], np.uint32)
+    first = np.repeat(offsets[:-1], tri)
+    local = np.arange(total) - np.repeat(np.cumsum(tri) - tri, tri)
+    faces = np.column_stack([first, first + local + 1, first + local + 2])
+    return np.asarray(vertices, np.float32), faces.astype(np.uint32)
+
+
+def scaled(
+    offsets: np.ndarray, vertices: np.ndarray, centres: np.ndarray, factor: float
+) -> np.ndarray:
+    """The polygons' vertices scaled by ``factor`` about their polygon's point of ``centres``
+    ((k, 3))."""
+    owner = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
+    c = np.asarray(centres, float)[owner]
+    return c + factor * (np.asarray(vertices, float) - c)
+
+
+def facet_mesh(
+    spec: Specimen, ids: np.ndarray, grow: float = 1.0, lift: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """The facets of ``ids`` as one mesh (``fan``), each scaled by ``grow`` about its centre;
+    ``lift`` > 0: two copies, moved by +-lift along the normal (drawn over a coplanar one)."""
+    offsets, v = facet_polygons(spec, ids)
+    rows = spec.network_id[np.asarray(ids, np.int64)]
+    if grow != 1.0:
+        v = scaled(offsets, v, spec.network.c[rows], grow)
+    if lift > 0 and len(ids):
+        owner = np.repeat(np.arange(len(ids)), np.diff(offsets))
+        d = lift * spec.network.n[rows][owner]
+        v = np.concatenate([v + d, v - d])
+        offsets = np.concatenate([offsets, offsets[1:] + offsets[-1]])
+    return fan(offsets, v)
+
+
+def section_z(spec: Specimen, cut: float) -> float:
+    """The section plane's z: the fraction ``cut`` of the depth nearest the viewer (z = D) is
+    cut away (0: nothing)."""
+    _, _, D = prism(spec)
+    return D * (1.0 - min(max(float(cut), 0.0), SECTION_MAX))
+
+
+def kept_spheres(spec: Specimen, zcut: float) -> np.ndarray:
+    """(k,) int64: the spheres drawn: discs (not boundary points) behind the section plane
+    (centre z <= zcut). Particles that left are drawn too (in their class' colour)."""
+    x, r = spec.packing.x, spec.packing.r
+    return np.flatnonzero((r > 0) & (x[:, 2] <= zcut + 1e-12))
+
+
+def behind(spec: Specimen, ids: np.ndarray, zcut: float) -> np.ndarray:
+    """The interfaces of ``ids`` whose facet centre lies behind the section plane."""
+    ids = np.asarray(ids, np.int64)
+    c = spec.network.c[spec.network_id[ids]]
+    return ids[c[:, 2] <= zcut + 1e-12]
+
+
+def cell_mesh(spec: Specimen, particles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The power cells of ``particles`` as one mesh: each cell's facet polygons (both sides
+    of every interface, and its boundary facets) shrunk by CELL_SCALE toward its centre."""
+    net = spec.network
+    polys = getattr(net, "polygons", None)
+    x = spec.packing.x
+    want = np.zeros(spec.packing.n, bool)
+    want[np.asarray(particles, np.int64)] = True
+    offs, verts = [], []
+    if polys is not None:
+        for side in (net.i, net.j):
+            rows = np.flatnonzero(want[side])
+            o, idx = _ragged(np.asarray(polys.offsets, np.int64), rows)
+            v = scaled(o, np.asarray(polys.vertices, float)[idx], x[side[rows]], CELL_SCALE)
+            offs.append(o)
+            verts.append(v)
+    edges = net.edges
+    epolys = getattr(edges, "polygons", None) if edges is not None else None
+    if edges is not None and epolys is not None:
+        rows = np.flatnonzero(want[edges.disc])
+        o, idx = _ragged(np.asarray(epolys.offsets, np.int64), rows)
+        offs.append(o)
+        verts.append(
+            scaled(o, np.asarray(epolys.vertices, float)[idx], x[edges.disc[rows]], CELL_SCALE)
+        )
+    if not offs:
+        return fan(np.zeros(1, np.int64), np.zeros((0, 3)))
+    base = np.cumsum([0] + [int(o[-1]) for o in offs[:-1]])
+    offsets = np.concatenate(
+        [offs[0]] + [o[1:] + b for o, b in zip(offs[1:], base[1:], strict=True)]
+    )
+    return fan(offsets, np.concatenate(verts))
+
+
+def box_edges(W: float, H: float, D: float) -> np.ndarray:
+    """(12, 2, 3): the prism's edges."""
+    c = np.array([[x, y, z] for x in (0, W) for y in (0, H) for z in (0, D)], float)
+    pairs = [(a, b) for a in range(8) for b in range(a + 1, 8)]
+    keep = [(a, b) for a, b in pairs if np.count_nonzero(c[a] != c[b]) == 1]
+    return np.stack([np.stack([c[a], c[b]]) for a, b in keep])
+
+
+def face_edges(W: float, H: float, D: float, y: float) -> np.ndarray:
+    """(4, 2, 3): the outline of the face at height y (the bottom: 0, the top: H)."""
+    del H
+    q = np.array([[0, y, 0], [W, y, 0], [W, y, D], [0, y, D]], float)
+    return np.stack([q, np.roll(q, -1, axis=0)], axis=1)
+
+
+def notch_quad(spec: Specimen) -> np.ndarray:
+    """(4, 3): the notch plane (from the left face at the notch level, or from the bottom
+    face), its depth from that face and the whole depth D of the prism; (0, 3): no notch."""
+    W, H, D = prism(spec)
+    nt = spec.notch
+    if nt.depth <= 0:
+        return np.zeros((0, 3))
+    if nt.edge == "bottom":
+        xn = nt.position(W)
+        return np.array([[xn, 0, 0], [xn, nt.depth, 0], [xn, nt.depth, D], [xn, 0, D]], float)
+    yn = nt.level(H)
+    return np.array([[0, yn, 0], [nt.depth, yn, 0], [nt.depth, yn, D], [0, yn, D]], float)

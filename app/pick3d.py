@@ -1,0 +1,151 @@
+"""Inspection by click in 3D: the nearest drawn sphere or facet that a click's ray meets, and
+its numbers at an event (forces in the facet's frame: Q_n, Q_t1, Q_t2)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rigidint.model.specimen import Specimen
+from rigidint.solve.engine import State
+from rigidint.solve.events import Event
+
+from .inspect import Pick, cracked_at
+from .units import Units
+
+
+@dataclass(frozen=True)
+class Drawn:
+    """What a 3D view shows that a click can meet: spheres (centres, drawn radii) and facets
+    (polygons, normals), with their ids."""
+
+    spheres: np.ndarray  # (s,) int64: particle ids
+    centres: np.ndarray  # (s, 3) in
+    radii: np.ndarray  # (s,) in, as drawn
+    facets: np.ndarray  # (f,) int64: interface ids
+    offsets: np.ndarray  # (f+1,) int64
+    vertices: np.ndarray  # (V, 3) in: the facets' polygons as drawn
+    normals: np.ndarray  # (f, 3)
+
+
+NOTHING = Drawn(
+    np.zeros(0, np.int64),
+    np.zeros((0, 3)),
+    np.zeros(0),
+    np.zeros(0, np.int64),
+    np.zeros(1, np.int64),
+    np.zeros((0, 3)),
+    np.zeros((0, 3)),
+)
+
+
+def ray_spheres(o: np.ndarray, d: np.ndarray, c: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """(s,) the ray's first parameter t > 0 on each sphere (inf: missed); d is a unit
+    vector."""
+    q = o - c
+    b = q @ d
+    disc = b**2 - (np.sum(q * q, axis=1) - r**2)
+    root = np.sqrt(np.maximum(disc, 0.0))
+    t = np.where(-b - root > 0, -b - root, -b + root)
+    return np.where((disc >= 0) & (t > 0), t, np.inf)
+
+
+def ray_polygons(
+    o: np.ndarray, d: np.ndarray, offsets: np.ndarray, v: np.ndarray, n: np.ndarray
+) -> np.ndarray:
+    """(f,) the ray's parameter t > 0 where it meets each convex polygon (inf: missed)."""
+    f = len(offsets) - 1
+    if f == 0:
+        return np.zeros(0)
+    first = v[offsets[:-1]]
+    dn = n @ d
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.sum((first - o) * n, axis=1) / dn
+    ok = np.isfinite(t) & (t > 0)
+    p = o + np.where(ok, t, 0.0)[:, None] * d  # (f, 3) the points on the planes
+    counts = np.diff(offsets)
+    owner = np.repeat(np.arange(f), counts)
+    nxt = np.arange(len(v)) + 1
+    nxt[offsets[1:] - 1] = offsets[:-1]  # (each polygon's last vertex joins its first)
+    side = np.sum(np.cross(v[nxt] - v, p[owner] - v) * n[owner], axis=1)
+    # inside a convex polygon: the point is on one side of every edge (either orientation)
+    pos = np.add.reduceat((side >= -1e-12).astype(np.int64), offsets[:-1])
+    neg = np.add.reduceat((side <= 1e-12).astype(np.int64), offsets[:-1])
+    inside = (pos == counts) | (neg == counts)
+    return np.where(ok & inside & (counts >= 3), t, np.inf)
+
+
+def pick_ray(drawn: Drawn, origin, direction) -> Pick | None:
+    """The nearest sphere or facet of ``drawn`` on the ray (None: it meets nothing)."""
+    o = np.asarray(origin, float)
+    d = np.asarray(direction, float)
+    d = d / max(float(np.linalg.norm(d)), 1e-300)
+    ts = ray_spheres(o, d, drawn.centres, drawn.radii)
+    tf = ray_polygons(o, d, drawn.offsets, drawn.vertices, drawn.normals)
+    best_s = int(np.argmin(ts)) if len(ts) else -1
+    best_f = int(np.argmin(tf)) if len(tf) else -1
+    s = ts[best_s] if best_s >= 0 else np.inf
+    f = tf[best_f] if best_f >= 0 else np.inf
+    if not np.isfinite(min(s, f)):
+        return None
+    if f <= s:
+        return Pick("interface", int(drawn.facets[best_f]))
+    return Pick("particle", int(drawn.spheres[best_s]))
+
+
+def _forces(state: State, q: int) -> tuple[float, float, float]:
+    """(Q_n, Q_t1, Q_t2) of interface q (lbf)."""
+    qt = np.asarray(state.Qt, float).reshape(len(state.Qn), -1)[q]
+    t1 = float(qt[0]) if len(qt) > 0 else 0.0
+    t2 = float(qt[1]) if len(qt) > 1 else 0.0
+    return float(state.Qn[q]), t1, t2
+
+
+def describe3d(
+    spec: Specimen, state: State, history: tuple[Event, ...], sel: Pick, u: Units
+) -> str:
+    """Markdown: the picked sphere's or facet's numbers at the state's event."""
+    k = state.event
+    if sel.kind == "particle":
+        p = sel.id
+        x, y, z = spec.packing.x[p]
+        r = spec.packing.r[p]
+        dof = np.asarray(state.u[p], float).ravel()
+        ux, uy, uz = (dof[:3].tolist() + [0.0, 0.0, 0.0])[:3]
+        rot = dof[3:6]
+        ids = np.flatnonzero((spec.i == p) | (spec.j == p))
+        cracked = [int(q) for q in ids if state.cracked[q]]
+        status = "broke away" if not state.active[p] else "carries load"
+        if not spec.kept[p]:
+            status = "carries nothing (pruned)"
+        return "  \n".join(
+            [
+                f"**Sphere {p}** at event {k} ({status})",
+                f"radius {u.L(r)}, centre ({u.L(x)}, {u.L(y)}, {u.L(z)})",
+                f"displacement u = ({u.W(ux)}, {u.W(uy)}, {u.W(uz)}), rotation ("
+                + ", ".join(f"{w:.4g}" for w in rot)
+                + ") rad",
+                f"{len(ids)} facets: "
+                + ", ".join(str(int(q)) for q in ids[:24])
+                + (" ..." if len(ids) > 24 else ""),
+                f"cracked: {', '.join(map(str, cracked)) if cracked else 'none'}",
+            ]
+        )
+    q = sel.id
+    net = spec.network
+    nid = spec.network_id[q]
+    at = cracked_at(history[:k], q)
+    qn, qt1, qt2 = _forces(state, q)
+    lines = [
+        f"**Facet {q}** between spheres {spec.i[q]} and {spec.j[q]}, at event {k}",
+        f"area A = {u.L(net.A[nid])}², gap h = {u.L(net.h[nid])}",
+        f"k_n = {spec.kn[q] * u.stiffness_f:.4g} {u.stiffness}, "
+        f"k_t = {spec.kt[q] * u.stiffness_f:.4g} {u.stiffness}",
+        f"R_v = {u.F(spec.strength[q])}, Q_n / R_v = {state.ratio[q]:.3f}",
+        f"Q_n = {u.F(qn)}, Q_t1 = {u.F(qt1)}, Q_t2 = {u.F(qt2)}",
+        f"cracked at event {at}" if at else "not cracked",
+    ]
+    if state.gone[q] and not at:
+        lines[-1] = "gone (a sphere beside it broke away)"
+    return "  \n".join(lines)

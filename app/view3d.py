@@ -1,0 +1,419 @@
+"""The 3D view of one browser (or of the server, in tests): the prism seen in perspective, to
+orbit, pan and zoom (viser's camera controls), fitted to the window.
+
+Layers, each one batched node: the spheres (one instanced mesh; or, when the network has
+polygons, the power cells as one mesh per class), the three force levels (one mesh of facets
+each), the cracked facets (one mesh), the facets that crack at the shown event and the
+selection, and the prism's frame (edges, the loaded and supported faces, the notch plane).
+A section plane z = const hides every sphere and facet in front of it (z above it, the side
+the camera starts on), to look inside.
+
+``drawn`` mirrors what the browser's nodes hold (interface ids per layer, the spheres), so
+tests compare it with the engine's state at the shown event.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import viser
+
+from .inspect import Pick
+from .layers import COLORS
+from .layout import Layout
+from .meshes3d import (
+    SPHERE_SCALE,
+    behind,
+    box_edges,
+    cell_mesh,
+    face_edges,
+    facet_mesh,
+    facet_polygons,
+    kept_spheres,
+    notch_quad,
+    prism,
+    section_z,
+    unit_sphere,
+)
+from .pick3d import NOTHING, Drawn, pick_ray
+from .session import Frame
+
+#: the layers a viewer can hide (the panel's checkboxes; the same keys as the 2D view's)
+LAYERS = {
+    "cells": "Spheres (or power cells)",
+    "bands": "Force levels (facets)",
+    "cracks": "Cracked facets",
+    "now": "Cracking at the shown event",
+    "ghosts": "Earlier runs (plots)",
+}
+FOV = math.radians(45.0)  # the camera's vertical field of view
+#: the direction from the prism's centre to the fitted camera: in front (z = D side), a little
+#: to the right and above, so that three faces show
+VIEW_DIR = np.array([0.45, 0.35, 1.0]) / np.linalg.norm([0.45, 0.35, 1.0])
+FIT_MARGIN = 1.08  # the fitted view shows this much more than the prism
+NOW_GROW = 1.15  # the facets cracking at the shown event, drawn this much larger
+SEL_GROW = 1.3  # the selected facet (or sphere), this much larger
+FRAME_PX = 2.0  # the prism's edges (screen pixels)
+FACE_PX = 4.0  # the supported and loaded faces' outlines
+NOTCH_RGB = COLORS["notch"]
+
+
+def fit_distance(
+    half: np.ndarray, view: np.ndarray, aspect: float, top: float = 1.0
+) -> tuple[float, float]:
+    """The camera's distance from the prism's centre along ``view`` (a unit vector), and how
+    far down (along the camera's up) to move it, so that the box of half sides ``half`` fits
+    the top fraction ``top`` of a canvas of ``aspect`` (width / height) with FIT_MARGIN, at
+    field of view FOV. Found by bisection on the corners' projections."""
+    f = -view  # the camera looks along f
+    right = np.cross(f, [0.0, 1.0, 0.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, f)
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    q = corners * half
+    qr, qu, qf = q @ right, q @ up, q @ f
+    T = math.tan(FOV / 2)
+    yc = 1.0 - top  # the free part's middle, in screen units (-1 bottom, 1 top)
+
+    def fits(dist: float) -> bool:
+        depth = dist + qf
+        if (depth <= 0).any():
+            return False
+        shift = yc * T * dist
+        x = qr / depth / (T * aspect)
+        y = (qu + shift) / depth / T
+        return bool(
+            (np.abs(x) * FIT_MARGIN <= 1).all() and (np.abs(y - yc) * FIT_MARGIN <= top).all()
+        )
+
+    lo, hi = 1e-6, 1.0
+    while not fits(hi):
+        hi *= 2
+        if hi > 1e9:
+            break
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if fits(mid) else (mid, hi)
+    return hi, yc * T * hi
+
+
+class View3D:
+    """Scene nodes of one viewer in 3D; ``update(frame, selection)`` is called by the session
+    worker. ``on_pick(pick)`` gets what a click met (None: nothing)."""
+
+    def __init__(self, target, on_pick: Callable[[Pick | None], None] | None = None):
+        self.target = target
+        sc = target.scene
+        self._on_pick = on_pick
+        self.layout: Layout | None = None
+        self.widths_changed = False  # (nothing here is drawn at a pixel width of the fit)
+        self.shown = dict.fromkeys(LAYERS, True) | {"cracks_only": False}
+        self.section = 0.0  # the fraction of the depth cut away
+        self._size: tuple[float, float, float] | None = None
+        self._aspect: float | None = None
+        self._keys: dict[str, object] = {}
+        self._frame: Frame | None = None
+        self.picks: Drawn = NOTHING
+        sc.add_light_ambient("/light3d/ambient", intensity=1.2)
+        sc.add_light_hemisphere(
+            "/light3d/sky", sky_color=(255, 255, 255), ground_color=(120, 120, 120), intensity=1.2
+        )
+        self.spheres: viser.BatchedMeshHandle | None = None
+        self.cells: list = []  # the power cells: one mesh per class
+        self.bands = [self._mesh(f"/3d/bands/{k}", COLORS[f"band{k}"]) for k in (40, 60, 80)]
+        self.cracks = self._mesh("/3d/cracks", COLORS["crack"])
+        self.now = self._mesh("/3d/now", COLORS["now"])
+        self.selection = self._mesh("/3d/selection", COLORS["selection"])
+        self.frame_nodes: list = []
+        if on_pick is not None:
+            sc.on_click()(self._clicked)
+        self.sent = {"cells": 0, "lines": 0, "frame": 0}  # layer updates sent (for tests)
+        self.drawn: dict[str, object] = {}
+
+    def _mesh(self, name: str, rgb, visible: bool = False):
+        v, f = np.zeros((3, 3), np.float32), np.array([[0, 1, 2]], np.uint32)
+        return self.target.scene.add_mesh_simple(
+            name,
+            v,
+            f,
+            color=rgb,
+            material="standard",
+            flat_shading=True,
+            side="double",
+            cast_shadow=False,
+            receive_shadow=False,
+            visible=visible,
+        )
+
+    # -- the camera ----------------------------------------------------------------------------
+    def fit_camera(self) -> None:
+        """Look at the whole prism from VIEW_DIR, fitted to this browser's window; for the
+        server target: the camera of browsers that connect later."""
+        if self._size is None:
+            return
+        W, H, D = self._size
+        centre = np.array([W, H, D]) / 2
+        half = centre.copy()
+        target = self.target
+        if isinstance(target, viser.ViserServer):
+            dist, shift = fit_distance(half, VIEW_DIR, 1.0)
+            cam = target.initial_camera
+            cam.position = tuple(centre + dist * VIEW_DIR)
+            cam.look_at = tuple(centre)
+            cam.up = (0.0, 1.0, 0.0)
+            cam.fov = FOV
+            return
+        cam = target.camera
+        try:
+            aspect = cam.aspect
+        except AssertionError:  # the browser has not sent its camera yet: fit when it does
+            return
+        self._aspect = aspect
+        top = self.layout.top if self.layout is not None else 1.0
+        dist, shift = fit_distance(half, VIEW_DIR, aspect, top)
+        f = -VIEW_DIR
+        right = np.cross(f, [0.0, 1.0, 0.0])
+        right /= np.linalg.norm(right)
+        up = np.cross(right, f)
+        look = centre - shift * up
+        with target.atomic():
+            cam.up_direction = (0.0, 1.0, 0.0)
+            cam.position = tuple(look + dist * VIEW_DIR)
+            cam.look_at = tuple(look)
+            cam.fov = FOV
+            cam.near = max(1e-3, 0.01 * dist)
+            cam.far = 20.0 * dist
+
+    def on_layout(self, layout: Layout) -> None:
+        old, self.layout = self.layout, layout
+        if (
+            old is None
+            or abs(old.top - layout.top) > 1e-3
+            or (old.width, old.height)
+            != (
+                layout.width,
+                layout.height,
+            )
+        ):
+            self.fit_camera()
+
+    def on_camera(self) -> None:
+        """Fit again when the window changed shape (or on the first camera message); an
+        orbit, pan or zoom of the user's is left alone."""
+        try:
+            aspect = self.target.camera.aspect
+        except AssertionError:
+            return
+        if self._aspect is None or abs(aspect - self._aspect) > 1e-3 * self._aspect:
+            self.fit_camera()
+
+    @property
+    def pick_tolerance(self) -> float:
+        return 0.0  # (a 3D click meets a surface or nothing)
+
+    # -- layers ----------------------------------------------------------------------------------
+    def set_layers(self, shown: dict[str, bool]) -> None:
+        self.shown.update({k: bool(v) for k, v in shown.items() if k in self.shown})
+
+    def set_section(self, cut: float) -> None:
+        """Cut away the fraction ``cut`` of the depth (sent with the next frame)."""
+        self.section = float(cut)
+
+    def _want(self) -> dict[str, bool]:
+        only = self.shown["cracks_only"]
+        return {
+            "cells": self.shown["cells"] and not only,
+            "bands": self.shown["bands"] and not only,
+            "cracks": self.shown["cracks"] or only,
+            "now": self.shown["now"] and not only,
+        }
+
+    def update(self, frame: Frame, selection: Pick | None = None) -> None:
+        spec = frame.spec
+        want = self._want()
+        zcut = section_z(spec, self.section)
+        with self.target.atomic():
+            self._update_frame(frame)
+            spheres = kept_spheres(spec, zcut)
+            self._update_spheres(frame, spheres, want["cells"])
+            drawn_facets = []
+            for k, ids in enumerate(frame.lines.band_ids):
+                ids = behind(spec, ids, zcut) if want["bands"] else ids[:0]
+                self._set(f"band{k}", self.bands[k], spec, ids)
+                drawn_facets.append(ids)
+            cracked = (
+                behind(spec, frame.lines.cracked, zcut) if want["cracks"] else np.zeros(0, np.int64)
+            )
+            self._set("cracks", self.cracks, spec, cracked)
+            drawn_facets.append(cracked)
+            now = behind(spec, frame.cracked_now, zcut) if want["now"] else np.zeros(0, np.int64)
+            self._set("now", self.now, spec, now, grow=NOW_GROW, lift=self._lift(spec))
+            drawn_facets.append(now)
+            self._update_selection(frame, selection)
+        self.picks = self._pickable(spec, spheres if want["cells"] else spheres[:0], drawn_facets)
+        self._frame = frame
+        self.drawn.update(
+            event=frame.shown,
+            generation=frame.generation,
+            layers=want,
+            section=zcut,
+            spheres=spheres if want["cells"] else spheres[:0],
+        )
+
+    @staticmethod
+    def _lift(spec) -> float:
+        return 0.02 * float(np.median(spec.packing.r[spec.packing.r > 0]))
+
+    def _set(
+        self, name: str, handle, spec, ids: np.ndarray, grow: float = 1.0, lift: float = 0.0
+    ) -> None:
+        ids = np.asarray(ids, np.int64)
+        self.drawn[name] = ids
+        key = (id(spec), ids.tobytes())
+        if self._keys.get(name) == key:
+            return
+        self._keys[name] = key
+        v, f = facet_mesh(spec, ids, grow, lift)
+        handle.vertices, handle.faces = v, f
+        handle.visible = bool(len(ids))
+        self.sent["lines"] += 1
+
+    def _update_spheres(self, frame: Frame, ids: np.ndarray, shown: bool) -> None:
+        spec = frame.spec
+        classes = np.asarray(frame.classes)[ids]
+        key = (id(spec), ids.tobytes(), np.asarray(classes).astype(str).tobytes())
+        if self._keys.get("spheres") != key:
+            self._keys["spheres"] = key
+            if getattr(spec.network, "polygons", None) is not None:
+                self._draw_cells(spec, ids, classes)
+            else:
+                self._draw_spheres(spec, ids, classes)
+            self.sent["cells"] += 1
+        nodes = [self.spheres] if self.spheres is not None else self.cells
+        for h in nodes:
+            if h is not None and h.visible != (shown and len(ids) > 0):
+                h.visible = shown and len(ids) > 0
+
+    def _draw_spheres(self, spec, ids: np.ndarray, classes: np.ndarray) -> None:
+        v, f = unit_sphere()
+        x, r = spec.packing.x[ids], spec.packing.r[ids]
+        if len(ids) == 0:  # (a batched mesh needs one instance: a hidden one)
+            x, r, classes = np.zeros((1, 3)), np.zeros(1), np.array(["particle"])
+        colors = np.array([COLORS[c] for c in classes], np.uint8).reshape(-1, 3)
+        self.spheres = self.target.scene.add_batched_meshes_simple(
+            "/3d/spheres",
+            v,
+            f,
+            batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (len(x), 1)),
+            batched_positions=x.astype(np.float32),
+            batched_scales=(SPHERE_SCALE * r).astype(np.float32),
+            batched_colors=colors,
+            lod="off",
+            material="standard",
+            cast_shadow=False,
+            receive_shadow=False,
+        )
+
+    def _draw_cells(self, spec, ids: np.ndarray, classes: np.ndarray) -> None:
+        for h in self.cells:
+            h.remove()
+        self.cells = []
+        for cls in ("particle", "edge_particle", "left"):
+            sel = ids[classes == cls]
+            if not len(sel):
+                continue
+            v, f = cell_mesh(spec, sel)
+            h = self._mesh(f"/3d/cells/{cls}", COLORS[cls], visible=True)
+            h.vertices, h.faces = v, f
+            self.cells.append(h)
+
+    def _pickable(self, spec, spheres: np.ndarray, facets: list[np.ndarray]) -> Drawn:
+        ids = np.unique(np.concatenate(facets)) if facets else np.zeros(0, np.int64)
+        offsets, v = facet_polygons(spec, ids)
+        return Drawn(
+            spheres=spheres,
+            centres=spec.packing.x[spheres],
+            radii=SPHERE_SCALE * spec.packing.r[spheres],
+            facets=ids,
+            offsets=offsets,
+            vertices=v,
+            normals=spec.network.n[spec.network_id[ids]],
+        )
+
+    def _update_selection(self, frame: Frame, sel: Pick | None) -> None:
+        spec = frame.spec
+        key = (id(spec), sel)
+        if self._keys.get("selection") == key:
+            return
+        self._keys["selection"] = key
+        h = self.selection
+        if sel is None:
+            h.visible = False
+            return
+        if sel.kind == "interface":
+            v, f = facet_mesh(spec, np.array([sel.id]), SEL_GROW, 2 * self._lift(spec))
+        else:
+            sv, f = unit_sphere()
+            c, r = spec.packing.x[sel.id], spec.packing.r[sel.id]
+            v = (c + SEL_GROW * SPHERE_SCALE * max(r, 1e-3) * sv.astype(float)).astype(np.float32)
+        h.vertices, h.faces = v, f
+        h.opacity = 0.5 if sel.kind == "particle" else None
+        h.visible = True
+
+    def _update_frame(self, frame: Frame) -> None:
+        spec = frame.spec
+        W, H, D = prism(spec)
+        key = (W, H, D, spec.notch, spec.supports)
+        if self._keys.get("frame") == key:
+            return
+        self._keys["frame"] = key
+        if self._size != (W, H, D):
+            self._size = (W, H, D)
+            self.fit_camera()
+        sc = self.target.scene
+        for h in self.frame_nodes:
+            h.remove()
+        self.frame_nodes = [
+            sc.add_line_segments(
+                "/3d/frame/edges",
+                box_edges(W, H, D),
+                (150, 150, 150),
+                thickness=FRAME_PX,
+                thickness_units="screen",
+            ),
+            sc.add_line_segments(
+                "/3d/frame/support",
+                face_edges(W, H, D, 0.0),
+                COLORS["support"],
+                thickness=FACE_PX,
+                thickness_units="screen",
+            ),
+            sc.add_line_segments(
+                "/3d/frame/load",
+                face_edges(W, H, D, H),
+                COLORS["load"],
+                thickness=FACE_PX,
+                thickness_units="screen",
+            ),
+        ]
+        quad = notch_quad(spec)
+        if len(quad):
+            self.frame_nodes.append(
+                sc.add_mesh_simple(
+                    "/3d/frame/notch",
+                    quad.astype(np.float32),
+                    np.array([[0, 1, 2], [0, 2, 3]], np.uint32),
+                    color=NOTCH_RGB,
+                    opacity=0.6,
+                    side="double",
+                    cast_shadow=False,
+                    receive_shadow=False,
+                )
+            )
+        self.sent["frame"] += 1
+
+    def _clicked(self, e) -> None:
+        if self._on_pick is not None:
+            self._on_pick(pick_ray(self.picks, e.ray_origin, e.ray_direction))
