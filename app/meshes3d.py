@@ -22,7 +22,7 @@ from .layers import Cells, Lines
 
 SPHERE_SUBDIVISIONS = 1  # an icosphere of 80 triangles per sphere
 SPHERE_SCALE = 0.8  # spheres are drawn at this fraction of their radius: the facets show
-CELL_SCALE = 0.9  # power cells are drawn shrunk toward their centre: the gaps outline them
+CELL_SCALE = 0.75  # power cells are drawn shrunk toward their centre: the gaps outline them
 CIRCLE_POINTS = 12  # points of a chord facet's circle
 SECTION_MAX = 0.95  # the section slider cuts away at most this fraction of the depth
 
@@ -177,22 +177,27 @@ def behind(spec: Specimen, ids: np.ndarray, zcut: float) -> np.ndarray:
     return ids[c[:, 2] <= zcut + 1e-12]
 
 
-def cell_mesh(spec: Specimen, particles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The power cells of ``particles`` as one mesh: each cell's facet polygons (both sides
-    of every interface, and its boundary facets) shrunk by CELL_SCALE toward its centre."""
+def cell_polygons(
+    spec: Specimen, particles: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The power cells of ``particles``: each cell's facet polygons (both sides of every
+    interface, and its boundary facets) shrunk by CELL_SCALE toward its centre. Offsets
+    (k+1,) int64, vertices (V, 3) in, and the particle of each polygon (k,) int64."""
     net = spec.network
     polys = getattr(net, "polygons", None)
     x = spec.packing.x
     want = np.zeros(spec.packing.n, bool)
     want[np.asarray(particles, np.int64)] = True
-    offs, verts = [], []
+    offs, verts, owners = [np.zeros(1, np.int64)], [np.zeros((0, 3))], [np.zeros(0, np.int64)]
     if polys is not None:
         for side in (net.i, net.j):
             rows = np.flatnonzero(want[side])
             o, idx = _ragged(np.asarray(polys.offsets, np.int64), rows)
-            v = scaled(o, np.asarray(polys.vertices, float)[idx], x[side[rows]], CELL_SCALE)
             offs.append(o)
-            verts.append(v)
+            verts.append(
+                scaled(o, np.asarray(polys.vertices, float)[idx], x[side[rows]], CELL_SCALE)
+            )
+            owners.append(side[rows])
     edges = net.edges
     epolys = getattr(edges, "polygons", None) if edges is not None else None
     if edges is not None and epolys is not None:
@@ -202,13 +207,23 @@ def cell_mesh(spec: Specimen, particles: np.ndarray) -> tuple[np.ndarray, np.nda
         verts.append(
             scaled(o, np.asarray(epolys.vertices, float)[idx], x[edges.disc[rows]], CELL_SCALE)
         )
-    if not offs:
-        return fan(np.zeros(1, np.int64), np.zeros((0, 3)))
+        owners.append(edges.disc[rows])
     base = np.cumsum([0] + [int(o[-1]) for o in offs[:-1]])
     offsets = np.concatenate(
         [offs[0]] + [o[1:] + b for o, b in zip(offs[1:], base[1:], strict=True)]
     )
-    return fan(offsets, np.concatenate(verts))
+    return offsets.astype(np.int64), np.concatenate(verts), np.concatenate(owners).astype(np.int64)
+
+
+def polygon_normals(offsets: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """(k, 3) unit normals of planar polygons (Newell's method: counter-clockwise about it)."""
+    if len(offsets) < 2:
+        return np.zeros((0, 3))
+    nxt = np.arange(len(vertices)) + 1
+    nxt[offsets[1:] - 1] = offsets[:-1]
+    cr = np.cross(vertices, vertices[nxt])
+    n = np.add.reduceat(cr, offsets[:-1], axis=0)
+    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
 
 
 def box_edges(W: float, H: float, D: float) -> np.ndarray:

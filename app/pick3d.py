@@ -3,7 +3,7 @@ its numbers at an event (forces in the facet's frame: Q_n, Q_t1, Q_t2)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -27,6 +27,11 @@ class Drawn:
     offsets: np.ndarray  # (f+1,) int64
     vertices: np.ndarray  # (V, 3) in: the facets' polygons as drawn
     normals: np.ndarray  # (f, 3)
+    #: the power cells drawn instead of spheres: their polygons and the particle of each
+    cell_offsets: np.ndarray = field(default_factory=lambda: np.zeros(1, np.int64))
+    cell_vertices: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    cell_normals: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    cell_owner: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
 
 
 NOTHING = Drawn(
@@ -81,17 +86,29 @@ def pick_ray(drawn: Drawn, origin, direction) -> Pick | None:
     o = np.asarray(origin, float)
     d = np.asarray(direction, float)
     d = d / max(float(np.linalg.norm(d)), 1e-300)
-    ts = ray_spheres(o, d, drawn.centres, drawn.radii)
-    tf = ray_polygons(o, d, drawn.offsets, drawn.vertices, drawn.normals)
-    best_s = int(np.argmin(ts)) if len(ts) else -1
-    best_f = int(np.argmin(tf)) if len(tf) else -1
-    s = ts[best_s] if best_s >= 0 else np.inf
-    f = tf[best_f] if best_f >= 0 else np.inf
-    if not np.isfinite(min(s, f)):
-        return None
-    if f <= s:
-        return Pick("interface", int(drawn.facets[best_f]))
-    return Pick("particle", int(drawn.spheres[best_s]))
+    hits = [
+        (ray_spheres(o, d, drawn.centres, drawn.radii), "particle", drawn.spheres),
+        (
+            ray_polygons(o, d, drawn.cell_offsets, drawn.cell_vertices, drawn.cell_normals),
+            "particle",
+            drawn.cell_owner,
+        ),
+        (
+            ray_polygons(o, d, drawn.offsets, drawn.vertices, drawn.normals),
+            "interface",
+            drawn.facets,
+        ),
+    ]
+    best: tuple[float, str, int] | None = None
+    for t, kind, ids in hits:
+        if len(t):
+            k = int(np.argmin(t))
+            # (a facet wins a tie: it is drawn over the sphere or cell it touches)
+            if np.isfinite(t[k]) and (
+                best is None or t[k] < best[0] or (t[k] == best[0] and kind == "interface")
+            ):
+                best = (float(t[k]), kind, int(ids[k]))
+    return None if best is None else Pick(best[1], best[2])
 
 
 def _forces(state: State, q: int) -> tuple[float, float, float]:

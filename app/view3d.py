@@ -21,18 +21,20 @@ import numpy as np
 import viser
 
 from .inspect import Pick
-from .layers import COLORS
+from .layers import COLORS, srgb_to_linear
 from .layout import Layout
 from .meshes3d import (
     SPHERE_SCALE,
     behind,
     box_edges,
-    cell_mesh,
+    cell_polygons,
     face_edges,
     facet_mesh,
     facet_polygons,
+    fan,
     kept_spheres,
     notch_quad,
+    polygon_normals,
     prism,
     section_z,
     unit_sphere,
@@ -60,43 +62,57 @@ FACE_PX = 4.0  # the supported and loaded faces' outlines
 NOTCH_RGB = COLORS["notch"]
 
 
-def fit_distance(
-    half: np.ndarray, view: np.ndarray, aspect: float, top: float = 1.0
-) -> tuple[float, float]:
-    """The camera's distance from the prism's centre along ``view`` (a unit vector), and how
-    far down (along the camera's up) to move it, so that the box of half sides ``half`` fits
-    the top fraction ``top`` of a canvas of ``aspect`` (width / height) with FIT_MARGIN, at
-    field of view FOV. Found by bisection on the corners' projections."""
-    f = -view  # the camera looks along f
+def camera_axes(view: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(right, up, forward) of a camera looking along -``view`` with +y up."""
+    f = -np.asarray(view, float)
     right = np.cross(f, [0.0, 1.0, 0.0])
     right /= np.linalg.norm(right)
-    up = np.cross(right, f)
+    return right, np.cross(right, f), f
+
+
+def fit_camera_offset(
+    half: np.ndarray, view: np.ndarray, aspect: float, top: float = 1.0
+) -> tuple[float, float, float]:
+    """(dist, a, b): the camera at centre + a right + b up + dist ``view``, looking along
+    -``view``, shows the box of half sides ``half`` whole, its picture centred in the top
+    fraction ``top`` of a canvas of ``aspect`` (width / height), its limiting extent filling
+    1 / FIT_MARGIN of it, at field of view FOV (bisections on the corners' projections)."""
+    right, up, f = camera_axes(view)
     corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
     q = corners * half
     qr, qu, qf = q @ right, q @ up, q @ f
     T = math.tan(FOV / 2)
     yc = 1.0 - top  # the free part's middle, in screen units (-1 bottom, 1 top)
 
-    def fits(dist: float) -> bool:
+    def centred(coord: np.ndarray, depth: np.ndarray, scale: float, mid: float) -> float:
+        """The shift s that centres (coord - s) / depth / scale on ``mid``."""
+        lo, hi = -10.0 * float(np.abs(coord).max() + depth.max()), 0.0
+        hi = -lo
+        for _ in range(60):
+            s = 0.5 * (lo + hi)
+            x = (coord - s) / depth / scale
+            lo, hi = (s, hi) if x.max() + x.min() > 2 * mid else (lo, s)
+        return 0.5 * (lo + hi)
+
+    def extent(dist: float) -> tuple[bool, float, float]:
         depth = dist + qf
         if (depth <= 0).any():
-            return False
-        shift = yc * T * dist
-        x = qr / depth / (T * aspect)
-        y = (qu + shift) / depth / T
-        return bool(
-            (np.abs(x) * FIT_MARGIN <= 1).all() and (np.abs(y - yc) * FIT_MARGIN <= top).all()
-        )
+            return False, 0.0, 0.0
+        a = centred(qr, depth, T * aspect, 0.0)
+        b = centred(qu, depth, T, yc)
+        x = (qr - a) / depth / (T * aspect)
+        y = (qu - b) / depth / T
+        ok = (x.max() - x.min()) * FIT_MARGIN <= 2 and (y.max() - y.min()) * FIT_MARGIN <= 2 * top
+        return bool(ok), a, b
 
-    lo, hi = 1e-6, 1.0
-    while not fits(hi):
-        hi *= 2
-        if hi > 1e9:
-            break
+    lo, hi = 0.0, float(np.linalg.norm(half)) + 1e-9
+    while not extent(hi)[0] and hi < 1e9:
+        lo, hi = hi, 2 * hi
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if fits(mid) else (mid, hi)
-    return hi, yc * T * hi
+        lo, hi = (lo, mid) if extent(mid)[0] else (mid, hi)
+    _, a, b = extent(hi)
+    return hi, a, b
 
 
 class View3D:
@@ -116,9 +132,11 @@ class View3D:
         self._keys: dict[str, object] = {}
         self._frame: Frame | None = None
         self.picks: Drawn = NOTHING
-        sc.add_light_ambient("/light3d/ambient", intensity=1.2)
-        sc.add_light_hemisphere(
-            "/light3d/sky", sky_color=(255, 255, 255), ground_color=(120, 120, 120), intensity=1.2
+        # the spheres' light: an even ambient one, and a directional one from above, in front
+        # and to the right (three.js: it shines from its position to the origin)
+        sc.add_light_ambient("/light3d/ambient", intensity=1.6)
+        sc.add_light_directional(
+            "/light3d/sun", intensity=2.2, position=(300.0, 1000.0, 700.0), cast_shadow=False
         )
         self.spheres: viser.BatchedMeshHandle | None = None
         self.cells: list = []  # the power cells: one mesh per class
@@ -158,10 +176,12 @@ class View3D:
         half = centre.copy()
         target = self.target
         if isinstance(target, viser.ViserServer):
-            dist, shift = fit_distance(half, VIEW_DIR, 1.0)
+            dist, a, b = fit_camera_offset(half, VIEW_DIR, 1.0)
+            right, up, _ = camera_axes(VIEW_DIR)
+            look = centre + a * right + b * up
             cam = target.initial_camera
-            cam.position = tuple(centre + dist * VIEW_DIR)
-            cam.look_at = tuple(centre)
+            cam.position = tuple(look + dist * VIEW_DIR)
+            cam.look_at = tuple(look)
             cam.up = (0.0, 1.0, 0.0)
             cam.fov = FOV
             return
@@ -172,12 +192,9 @@ class View3D:
             return
         self._aspect = aspect
         top = self.layout.top if self.layout is not None else 1.0
-        dist, shift = fit_distance(half, VIEW_DIR, aspect, top)
-        f = -VIEW_DIR
-        right = np.cross(f, [0.0, 1.0, 0.0])
-        right /= np.linalg.norm(right)
-        up = np.cross(right, f)
-        look = centre - shift * up
+        dist, a, b = fit_camera_offset(half, VIEW_DIR, aspect, top)
+        right, up, _ = camera_axes(VIEW_DIR)
+        look = centre + a * right + b * up
         with target.atomic():
             cam.up_direction = (0.0, 1.0, 0.0)
             cam.position = tuple(look + dist * VIEW_DIR)
@@ -301,7 +318,8 @@ class View3D:
         x, r = spec.packing.x[ids], spec.packing.r[ids]
         if len(ids) == 0:  # (a batched mesh needs one instance: a hidden one)
             x, r, classes = np.zeros((1, 3)), np.zeros(1), np.array(["particle"])
-        colors = np.array([COLORS[c] for c in classes], np.uint8).reshape(-1, 3)
+        # (instance colors are read as linear, like vertex colors: VISER.md)
+        colors = srgb_to_linear(np.array([COLORS[c] for c in classes]).reshape(-1, 3))
         self.spheres = self.target.scene.add_batched_meshes_simple(
             "/3d/spheres",
             v,
@@ -324,7 +342,7 @@ class View3D:
             sel = ids[classes == cls]
             if not len(sel):
                 continue
-            v, f = cell_mesh(spec, sel)
+            v, f = fan(*cell_polygons(spec, sel)[:2])
             h = self._mesh(f"/3d/cells/{cls}", COLORS[cls], visible=True)
             h.vertices, h.faces = v, f
             self.cells.append(h)
@@ -332,6 +350,12 @@ class View3D:
     def _pickable(self, spec, spheres: np.ndarray, facets: list[np.ndarray]) -> Drawn:
         ids = np.unique(np.concatenate(facets)) if facets else np.zeros(0, np.int64)
         offsets, v = facet_polygons(spec, ids)
+        cells = getattr(spec.network, "polygons", None) is not None
+        if cells:  # (the power cells are drawn: a click meets their polygons)
+            co, cv, owner = cell_polygons(spec, spheres)
+            spheres = spheres[:0]
+        else:
+            co, cv, owner = np.zeros(1, np.int64), np.zeros((0, 3)), np.zeros(0, np.int64)
         return Drawn(
             spheres=spheres,
             centres=spec.packing.x[spheres],
@@ -340,6 +364,10 @@ class View3D:
             offsets=offsets,
             vertices=v,
             normals=spec.network.n[spec.network_id[ids]],
+            cell_offsets=co,
+            cell_vertices=cv,
+            cell_normals=polygon_normals(co, cv),
+            cell_owner=owner,
         )
 
     def _update_selection(self, frame: Frame, sel: Pick | None) -> None:

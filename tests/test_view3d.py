@@ -1,0 +1,249 @@
+"""The 3D explorer without a browser: the arrays it draws (facets, cells, the section, the
+fitted camera, picking by ray) checked against geometry worked out by hand on a simple cubic
+lattice (tests/synthetic3d.py), and a viewer on a real viser server whose nodes must hold the
+state at the shown event."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import synthetic3d as s3
+from rigidint_app.inspect import Pick
+from rigidint_app.meshes3d import (
+    CELL_SCALE,
+    CIRCLE_POINTS,
+    SECTION_MAX,
+    behind,
+    cell_polygons,
+    dimension_of,
+    facet_polygons,
+    fan,
+    kept_spheres,
+    polygon_normals,
+    section_z,
+    tangent_frame,
+)
+from rigidint_app.pick3d import Drawn, describe3d, pick_ray
+from rigidint_app.units import US
+from rigidint_app.view3d import FIT_MARGIN, FOV, camera_axes, fit_camera_offset
+
+import rigidint
+from rigidint.model.cells import force_levels
+
+SPEC = s3.lattice_specimen(4, 5, 3)
+CHORDS = s3.lattice_specimen(4, 5, 3, polygons=False)
+
+
+def mesh_area(v: np.ndarray, f: np.ndarray) -> float:
+    a, b, c = (v[f[:, k]].astype(float) for k in range(3))
+    return float(0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1).sum())
+
+
+def test_the_tangent_frame_is_the_contracts():
+    rng = np.random.default_rng(1)
+    n = rng.normal(size=(200, 3))
+    n = np.vstack([n, [[1, 1, 1], [0, 1, 0], [0, 0, -1]]])
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    t1, t2 = tangent_frame(n)
+    for a, b in ((n, t1), (n, t2), (t1, t2)):
+        assert np.abs(np.sum(a * b, axis=1)).max() < 1e-12
+    assert np.allclose(np.linalg.norm(t1, axis=1), 1) and np.allclose(np.linalg.norm(t2, axis=1), 1)
+    assert np.allclose(np.cross(n, t1), t2)
+    # ties: the lowest axis. n = (1,1,1)/sqrt3 -> e_x; n = e_y -> e_x; n = -e_z -> e_x
+    ex = np.array([1.0, 0.0, 0.0])
+    for k in (-3, -2, -1):
+        want = np.cross(n[k], ex)
+        assert np.allclose(t1[k], want / np.linalg.norm(want))
+
+
+def test_power_facets_are_the_networks_polygons_and_fan_into_their_area():
+    ids = np.array([7, 0, 31, 12])
+    offsets, v = facet_polygons(SPEC, ids)
+    net = SPEC.network
+    want = np.concatenate([net.polygons.vertices[4 * q : 4 * q + 4] for q in ids])
+    assert np.array_equal(offsets, [0, 4, 8, 12, 16]) and np.array_equal(v, want)
+    mv, mf = fan(offsets, v)
+    assert len(mf) == 2 * len(ids)  # two triangles per square
+    assert mesh_area(mv, mf) == pytest.approx(len(ids) * 1.0, rel=1e-6)  # side 1 squares
+    # counter-clockwise about n
+    assert np.allclose(polygon_normals(offsets, v), net.n[ids])
+
+
+def test_chord_facets_are_circles_on_the_radical_plane():
+    ids = np.arange(CHORDS.m)
+    offsets, v = facet_polygons(CHORDS, ids)
+    net = CHORDS.network
+    assert np.array_equal(np.diff(offsets), np.full(len(ids), CIRCLE_POINTS))
+    owner = np.repeat(ids, CIRCLE_POINTS)
+    d = v - net.c[owner]
+    rho = math.sqrt((net.beta * 0.45) ** 2 - 0.5**2)  # sqrt(R^2 - a^2)
+    assert np.allclose(np.linalg.norm(d, axis=1), rho)
+    assert np.abs(np.sum(d * net.n[owner], axis=1)).max() < 1e-12  # in the facet's plane
+    assert np.allclose(polygon_normals(offsets, v), net.n)
+    # rho was chosen so that pi rho^2 is the square's area: the 12-gon has 12/(2 pi) sin(30 deg)
+    mv, mf = fan(offsets, v)
+    assert mesh_area(mv, mf) == pytest.approx(
+        len(ids) * CIRCLE_POINTS / 2 * math.sin(2 * math.pi / CIRCLE_POINTS) * rho**2, rel=1e-6
+    )
+
+
+def test_the_power_cells_are_shrunk_cubes_with_outward_faces():
+    x = SPEC.packing.x
+    inner = int(np.flatnonzero((x == [1.5, 2.5, 1.5]).all(axis=1))[0])
+    offsets, v, owner = cell_polygons(SPEC, np.array([inner]))
+    assert np.array_equal(owner, np.full(6, inner))  # six neighbours: six faces
+    centroids = np.add.reduceat(v, offsets[:-1], axis=0) / 4
+    out = centroids - x[inner]
+    assert np.allclose(np.linalg.norm(out, axis=1), CELL_SCALE * 0.5)
+    n = polygon_normals(offsets, v)
+    # each face's normal along its axis (either way round: a mesh face is drawn double-sided)
+    assert np.allclose(np.abs(np.sum(n * out, axis=1)), CELL_SCALE * 0.5)
+    mv, mf = fan(offsets, v)
+    assert mesh_area(mv, mf) == pytest.approx(6 * CELL_SCALE**2, rel=1e-6)
+
+
+def test_the_section_keeps_what_lies_behind_its_plane():
+    D = 3.0
+    assert section_z(SPEC, 0.0) == D and section_z(SPEC, 1 / 3) == pytest.approx(2.0)
+    assert section_z(SPEC, 1.0) == pytest.approx(D * (1 - SECTION_MAX))
+    x = SPEC.packing.x
+    for cut, layers in ((0.0, 3), (0.2, 2), (0.5, 2), (0.6, 1)):  # centres at z = 0.5, 1.5, 2.5
+        zc = section_z(SPEC, cut)
+        kept = kept_spheres(SPEC, zc)
+        assert len(kept) == 4 * 5 * layers and (x[kept, 2] <= zc).all()
+        ids = behind(SPEC, np.arange(SPEC.m), zc)
+        c = SPEC.network.c
+        assert np.array_equal(ids, np.flatnonzero(c[:, 2] <= zc))
+
+
+def test_a_ray_picks_the_nearest_sphere_or_facet():
+    x = SPEC.packing.x
+    spheres = np.arange(SPEC.packing.n)
+    ids = np.arange(SPEC.m)
+    offsets, v = facet_polygons(SPEC, ids)
+    drawn = Drawn(spheres, x, np.full(len(x), 0.36), ids, offsets, v, SPEC.network.n[ids])
+    p = int(np.flatnonzero((x == [1.5, 2.5, 2.5]).all(axis=1))[0])
+    # straight down the z axis onto a front sphere's centre: that sphere
+    assert pick_ray(drawn, [1.5, 2.5, 10.0], [0, 0, -1]) == Pick("particle", p)
+    q = int(np.flatnonzero((SPEC.network.c == [2.0, 2.5, 2.5]).all(axis=1))[0])
+    # obliquely onto the facet's front part: the facet, not the sphere behind it
+    hit = np.array([2.0, 2.7, 2.9])
+    d = np.array([-0.4, 0.0, -1.0])
+    assert pick_ray(drawn, hit - 5 * d, d) == Pick("interface", q)
+    # outside the prism: nothing
+    assert pick_ray(drawn, [20.0, 20.0, 10.0], [0, 0, -1]) is None
+    assert pick_ray(drawn, [1.5, 2.5, 10.0], [0, 0, 1]) is None  # (looking away)
+
+
+@pytest.mark.parametrize("aspect,top", [(1.0, 1.0), (1012 / 900, 1.0), (0.46, 0.45), (2.2, 1.0)])
+@pytest.mark.parametrize("half", [(3.0, 3.0, 3.0), (2.0, 8.0, 1.0), (6.0, 1.5, 3.0)])
+def test_the_fitted_camera_shows_the_whole_prism_centred_in_the_free_part(aspect, top, half):
+    half = np.array(half)
+    from rigidint_app.view3d import VIEW_DIR
+
+    dist, a, b = fit_camera_offset(half, VIEW_DIR, aspect, top)
+    right, up, f = camera_axes(VIEW_DIR)
+    q = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+    T = math.tan(FOV / 2)
+    depth = dist + q @ f
+    sx = (q @ right - a) / depth / (T * aspect)
+    sy = (q @ up - b) / depth / T  # -1 bottom .. 1 top of the canvas
+    assert sx.max() <= 1 and sy.max() <= 1 and sy.min() >= 1 - 2 * top - 1e-9
+    assert sx.max() + sx.min() == pytest.approx(0, abs=1e-9)
+    assert (sy.max() + sy.min()) / 2 == pytest.approx(1 - top, abs=1e-9)
+    fill = max((sx.max() - sx.min()) / 2, (sy.max() - sy.min()) / (2 * top))
+    assert fill == pytest.approx(1 / FIT_MARGIN, rel=1e-6)
+
+
+def test_describe_gives_a_facets_three_forces_and_a_spheres_six_dofs():
+    sim = s3.FakeSimulation(None)
+    for _ in range(3):
+        sim.step()
+    st = sim.state(3)
+    q = int(np.argmax(st.ratio))
+    text = describe3d(sim.specimen, st, sim.events, Pick("interface", q), US)
+    assert f"**Facet {q}** between spheres {sim.specimen.i[q]} and {sim.specimen.j[q]}" in text
+    for name, k in (("Q_n", None), ("Q_t1", 0), ("Q_t2", 1)):
+        val = st.Qn[q] if k is None else st.Qt[q, k]
+        assert f"{name} = {US.F(val)}" in text
+    assert "not cracked" in text
+    c = int(sim.events[0].cracked[0])
+    assert "cracked at event 1" in describe3d(
+        sim.specimen, st, sim.events, Pick("interface", c), US
+    )
+    text = describe3d(sim.specimen, st, sim.events, Pick("particle", 5), US)
+    assert "**Sphere 5** at event 3" in text and "rotation (0, 0, 0) rad" in text
+
+
+@pytest.fixture
+def viewer3d(monkeypatch):
+    """A 3D scene's viewer on a real viser server (the server as its target), on a session
+    whose simulation is the lattice's stand-in."""
+    import rigidint_app.session as session_mod
+    from rigidint_app.page import make_server
+    from rigidint_app.viewer import Viewer
+
+    class Chords(s3.FakeSimulation):
+        polygons = False
+
+    monkeypatch.setattr(session_mod, "Simulation", Chords)
+    scene = s3.scene3d(rigidint.load_scene("paper1987"))
+    assert dimension_of(scene) == 3 and dimension_of(rigidint.load_scene("paper1987")) == 2
+    server = make_server("127.0.0.1", 0)
+    s = session_mod.Session(scene).start()
+    v = Viewer(server, s)
+    assert s.wait_idle(30)
+    yield v
+    v.close()
+    s.close()
+    server.stop()
+
+
+def test_the_viewer_draws_the_state_at_the_shown_event(viewer3d):
+    from rigidint_app.view3d import View3D
+
+    v, s = viewer3d, viewer3d.session
+    view = v.view
+    assert isinstance(view, View3D)
+    for step in (0, 7, 0, 12):
+        if step:
+            s.step(step)
+        else:
+            s.step_back(3)
+        assert s.wait_idle(20)
+        f = s.last_frame
+        sim = s3.FakeSimulation(None)
+        for _ in f.history:
+            sim.step()
+        st = sim.state(f.shown)
+        d = view.drawn
+        assert d["event"] == f.shown
+        levels = force_levels(st.ratio, st.cracked, st.gone)
+        for b in range(3):
+            assert np.array_equal(d[f"band{b}"], levels[b])
+            # one mesh per level: a 12-gon's fan of 10 triangles per facet
+            faces = len(view.bands[b].faces) if len(levels[b]) else 0
+            assert faces == (CIRCLE_POINTS - 2) * len(levels[b])
+        assert np.array_equal(d["cracks"], np.flatnonzero(st.cracked))
+        assert np.array_equal(d["now"], f.history[f.shown - 1].cracked if f.shown else [])
+    # one batched node holds every sphere
+    n = f.spec.packing.n
+    assert view.spheres.batched_positions.shape == (n, 3)
+    assert np.allclose(view.spheres.batched_positions, f.spec.packing.x)
+    # the section plane and the cracks-only view
+    v.set_section(0.5)
+    assert s.wait_idle(20)
+    zc = section_z(f.spec, 0.5)
+    assert view.drawn["section"] == zc
+    assert view.spheres.batched_positions.shape[0] == int((f.spec.packing.x[:, 2] <= zc).sum())
+    v.set_layers({"cracks_only": True})
+    assert s.wait_idle(20)
+    assert not view.spheres.visible and view.drawn["layers"]["cells"] is False
+    assert np.array_equal(view.drawn["cracks"], behind(f.spec, f.lines.cracked, zc))
+    # a pick selects; the panel says what it is
+    q = int(f.lines.cracked[0])
+    v.select(Pick("interface", q))
+    assert s.wait_idle(20)
+    assert f"**Facet {q}**" in v.panel.selection.content
