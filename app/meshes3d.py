@@ -33,14 +33,13 @@ def dimension_of(scene) -> int:
 
 
 def is_3d(spec: Specimen) -> bool:
-    return spec.packing.x.shape[1] == 3
+    return spec.packing.dim == 3
 
 
 def prism(spec: Specimen) -> tuple[float, float, float]:
     """(W, H, D), in."""
     p = spec.packing
-    # (Packing.depth is the 3D packing's field; a packing without it is a 2D one)
-    return float(p.width), float(p.height), float(getattr(p, "depth", 0.0))
+    return float(p.width), float(p.height), float(p.depth)
 
 
 #: a 3D specimen's Frame.cells (the 3D view draws its spheres or power cells itself)
@@ -98,7 +97,7 @@ def facet_polygons(spec: Specimen, ids: np.ndarray) -> tuple[np.ndarray, np.ndar
     ids = np.asarray(ids, np.int64)
     net = spec.network
     rows = spec.network_id[ids]
-    polys = getattr(net, "polygons", None)  # (the 3D network's field: None for chords)
+    polys = net.polygons  # (None for chords)
     if polys is not None:
         offsets, idx = _ragged(np.asarray(polys.offsets, np.int64), rows)
         return offsets, np.asarray(polys.vertices, float)[idx]
@@ -184,7 +183,7 @@ def cell_polygons(
     interface, and its boundary facets) shrunk by CELL_SCALE toward its centre. Offsets
     (k+1,) int64, vertices (V, 3) in, and the particle of each polygon (k,) int64."""
     net = spec.network
-    polys = getattr(net, "polygons", None)
+    polys = net.polygons
     x = spec.packing.x
     want = np.zeros(spec.packing.n, bool)
     want[np.asarray(particles, np.int64)] = True
@@ -199,7 +198,7 @@ def cell_polygons(
             )
             owners.append(side[rows])
     edges = net.edges
-    epolys = getattr(edges, "polygons", None) if edges is not None else None
+    epolys = edges.polygons if edges is not None else None
     if edges is not None and epolys is not None:
         rows = np.flatnonzero(want[edges.disc])
         o, idx = _ragged(np.asarray(epolys.offsets, np.int64), rows)

@@ -1,5 +1,5 @@
 """Inspection by click in 3D: the nearest drawn sphere or facet that a click's ray meets, and
-its numbers at an event (forces in the facet's frame: Q_n, Q_t1, Q_t2)."""
+its numbers at an event (the normal force Q_n and the shear in the facet's plane)."""
 
 from __future__ import annotations
 
@@ -111,12 +111,13 @@ def pick_ray(drawn: Drawn, origin, direction) -> Pick | None:
     return None if best is None else Pick(best[1], best[2])
 
 
-def _forces(state: State, q: int) -> tuple[float, float, float]:
-    """(Q_n, Q_t1, Q_t2) of interface q (lbf)."""
-    qt = np.asarray(state.Qt, float).reshape(len(state.Qn), -1)[q]
-    t1 = float(qt[0]) if len(qt) > 0 else 0.0
-    t2 = float(qt[1]) if len(qt) > 1 else 0.0
-    return float(state.Qn[q]), t1, t2
+def shear_words(state: State, q: int, u: Units) -> str:
+    """Interface q's shear: its two components (Q_t1, Q_t2) where the state has them, else
+    the magnitude |Q_t| (the 3D engine's State.Qt)."""
+    qt = np.asarray(state.Qt, float)
+    if qt.ndim == 2:
+        return f"Q_t1 = {u.F(qt[q, 0])}, Q_t2 = {u.F(qt[q, 1])}"
+    return f"|Q_t| = {u.F(qt[q])}"
 
 
 def describe3d(
@@ -153,14 +154,13 @@ def describe3d(
     net = spec.network
     nid = spec.network_id[q]
     at = cracked_at(history[:k], q)
-    qn, qt1, qt2 = _forces(state, q)
     lines = [
         f"**Facet {q}** between spheres {spec.i[q]} and {spec.j[q]}, at event {k}",
         f"area A = {u.L(net.A[nid])}², gap h = {u.L(net.h[nid])}",
         f"k_n = {spec.kn[q] * u.stiffness_f:.4g} {u.stiffness}, "
         f"k_t = {spec.kt[q] * u.stiffness_f:.4g} {u.stiffness}",
         f"R_v = {u.F(spec.strength[q])}, Q_n / R_v = {state.ratio[q]:.3f}",
-        f"Q_n = {u.F(qn)}, Q_t1 = {u.F(qt1)}, Q_t2 = {u.F(qt2)}",
+        f"Q_n = {u.F(state.Qn[q])}, shear {shear_words(state, q, u)}",
         f"cracked at event {at}" if at else "not cracked",
     ]
     if state.gone[q] and not at:

@@ -303,7 +303,7 @@ class View3D:
         key = (id(spec), ids.tobytes(), np.asarray(classes).astype(str).tobytes())
         if self._keys.get("spheres") != key:
             self._keys["spheres"] = key
-            if getattr(spec.network, "polygons", None) is not None:
+            if spec.network.polygons is not None:
                 self._draw_cells(spec, ids, classes)
             else:
                 self._draw_spheres(spec, ids, classes)
@@ -350,7 +350,7 @@ class View3D:
     def _pickable(self, spec, spheres: np.ndarray, facets: list[np.ndarray]) -> Drawn:
         ids = np.unique(np.concatenate(facets)) if facets else np.zeros(0, np.int64)
         offsets, v = facet_polygons(spec, ids)
-        cells = getattr(spec.network, "polygons", None) is not None
+        cells = spec.network.polygons is not None
         if cells:  # (the power cells are drawn: a click meets their polygons)
             co, cv, owner = cell_polygons(spec, spheres)
             spheres = spheres[:0]

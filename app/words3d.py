@@ -26,8 +26,8 @@ them alone. The yellow ones crack at the shown event.
 the spheres and facets in front of the plane, to look inside.
 
 **Drag** to orbit, right-drag to pan, scroll to zoom; "Reset view" fits the prism again.
-**Click** a sphere or a facet to see its numbers (forces in the facet's frame: Q_n along the
-normal, Q_t1 and Q_t2 in its plane)."""
+**Click** a sphere or a facet to see its numbers (a facet's normal force Q_n and its shear in
+the facet's plane)."""
 
 
 def _hex(name: str) -> str:

@@ -7,6 +7,7 @@ these arrays, whichever engine made them."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -19,95 +20,22 @@ from rigidint.solve.engine import State
 from rigidint.solve.events import Event
 
 
-@dataclass(frozen=True)
-class Polygons:
-    offsets: np.ndarray  # (M+1,) int64
-    vertices: np.ndarray  # (V, 3) float64
-
-
-@dataclass(frozen=True)
-class Packing3(Packing):
-    depth: float = 0.0
-
-
-@dataclass(frozen=True)
-class Network3(Network):
-    polygons: Polygons | None = None
-
-
 def lattice_specimen(
     nx: int, ny: int, nz: int, spacing: float = 1.0, r: float = 0.45, polygons: bool = True
 ) -> Specimen:
-    """nx x ny x nz spheres of radius r at spacing ``spacing`` (the prism
-    [0, nx s] x [0, ny s] x [0, nz s]); interfaces between axis neighbours, square facets of
-    side ``spacing`` (``polygons``) or chords (beta from the facet area: pi rho^2 = s^2)."""
-    s = spacing
-    g = np.stack(np.meshgrid(np.arange(nx), np.arange(ny), np.arange(nz), indexing="ij"), -1)
-    g = g.reshape(-1, 3)
-    x = (g + 0.5) * s
-    idx = np.arange(len(g)).reshape(nx, ny, nz)
-    pairs = []
-    for axis in range(3):
-        a = np.moveaxis(idx, axis, 0)
-        pairs.append(np.stack([a[:-1].ravel(), a[1:].ravel()], 1))
-    ij = np.concatenate(pairs)
-    ij = ij[np.lexsort((ij[:, 1], ij[:, 0]))]
-    i, j = ij[:, 0], ij[:, 1]
-    n = x[j] - x[i]
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
-    c = (x[i] + x[j]) / 2
-    m = len(i)
-    # beta so that the chord circle's area is the square's: R^2 - (s/2)^2 = s^2 / pi
-    beta = float(np.sqrt(s**2 / np.pi + (s / 2) ** 2) / r)
-    polys = None
-    if polygons:
-        from rigidint_app.meshes3d import tangent_frame
+    """nx x ny x nz spheres of radius r at ``spacing`` (the prism [0, nx s] x [0, ny s] x
+    [0, nz s], geom3d's lattice_packing3d) and their network: the power geometry's square
+    facets of side ``spacing`` (``polygons``) or chords, at the beta whose chord circle has the
+    square's area (pi rho^2 = s^2); the specimen keeps every sphere and facet, its notch is
+    ``spacing`` deep from the left face at mid-height."""
+    from rigidint.model.network import build_network
+    from rigidint.model.packing3d import lattice_packing3d
 
-        t1, t2 = tangent_frame(n)
-        h = s / 2
-        corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], float) * h  # ccw about n
-        v = (
-            c[:, None, :]
-            + corners[None, :, 0, None] * t1[:, None]
-            + corners[None, :, 1, None] * t2[:, None]
-        )
-        polys = Polygons(np.arange(m + 1, dtype=np.int64) * 4, v.reshape(-1, 3))
-    net = Network3(
-        beta=beta,
-        i=i.astype(np.int64),
-        j=j.astype(np.int64),
-        c=c,
-        n=n,
-        a_i=np.full(m, s / 2),
-        a_j=np.full(m, s / 2),
-        A=np.full(m, s * s),
-        h=np.full(m, s - 2 * r),
-        s=np.zeros((m, 2)),
-        geometry="power" if polygons else "chords",
-        polygons=polys,
-    )
-    packing = Packing3(x=x, r=np.full(len(x), r), width=nx * s, height=ny * s, depth=nz * s)
-    kept = np.ones(len(x), bool)
-    A = net.A
-    return Specimen(
-        packing=packing,
-        network=net,
-        material=Material(),
-        notch=Notch(depth=s, y=ny * s / 2),
-        thickness=1.0,
-        cut=np.zeros(m, bool),
-        kept=kept,
-        network_id=np.arange(m, dtype=np.int64),
-        kn=2.84e6 * A / (s - 2 * r),
-        kt=1.42e6 * A / (s - 2 * r),
-        strength=355.0 * A,
-        bottom=np.flatnonzero(g[:, 1] == 0),
-        top=np.flatnonzero(g[:, 1] == ny - 1),
-        anchor=0,
-        fixed_dofs=np.zeros(0, np.int64),
-        loaded_dofs=np.zeros(0, np.int64),
-        load_sign=np.zeros(0),
-    )
+    s = spacing
+    beta = float(np.sqrt(s**2 / np.pi + (s / 2) ** 2) / r)
+    packing = lattice_packing3d(nx, ny, nz, s, r)
+    spec = specimen_of(packing, build_network(packing, beta, "power" if polygons else "chords"))
+    return dataclasses.replace(spec, notch=Notch(depth=s, y=ny * s / 2))
 
 
 def synthetic_ratios(spec: Specimen, seed: int = 0) -> np.ndarray:
@@ -139,11 +67,14 @@ class FakeSimulation:
 
     def __init__(self, scene: Any, pipeline: Any = None, **_: Any):
         self.scene = scene
-        self.specimen = lattice_specimen(*self.shape, polygons=self.polygons)
+        self.specimen = self.make_specimen()
         self.engine = _Engine()
         self.base = synthetic_ratios(self.specimen)
         self.timings: dict[str, float] = {"run_s": 0.0}
         self.order = np.argsort(-self.base, kind="stable")
+
+    def make_specimen(self) -> Specimen:
+        return lattice_specimen(*self.shape, polygons=self.polygons)
 
     @property
     def finished(self) -> bool:
@@ -210,10 +141,10 @@ class FakeSimulation:
             active=np.ones(n, bool),
             u=np.zeros((n, 6)),
             Qn=ratio * spec.strength,
-            Qt=np.column_stack([0.1 * ratio * spec.strength, -0.2 * ratio * spec.strength]),
+            Qt=0.1 * ratio * spec.strength,  # (the 3D engine's: the shear's magnitude)
             ratio=ratio,
             opening=np.zeros(spec.m),
-            slip=np.zeros((spec.m, 2)),
+            slip=np.zeros(spec.m),
         )
 
 
@@ -221,3 +152,51 @@ def scene3d(scene):
     """``scene`` marked as a 3D one (``specimen.dimension = 3``), without validation."""
     values = {**scene.values, "specimen": {**scene.values["specimen"], "dimension": 3}}
     return dataclasses.replace(scene, values=values)
+
+
+def specimen_of(packing: Packing, network: Network) -> Specimen:
+    """A Specimen of every sphere and facet of a 3D packing and network (no notch, no
+    pruning): enough for the view, which draws a specimen's geometry and a state."""
+    m = network.m
+    A = network.A
+    y, r = packing.x[:, 1], packing.r
+    return Specimen(
+        packing=packing,
+        network=network,
+        material=Material(),
+        notch=Notch(),
+        thickness=1.0,
+        cut=np.zeros(m, bool),
+        kept=np.ones(packing.n, bool),
+        network_id=np.arange(m, dtype=np.int64),
+        kn=2.84e6 * A / np.maximum(network.h, 1e-3),
+        kt=1.42e6 * A / np.maximum(network.h, 1e-3),
+        strength=355.0 * A,
+        bottom=np.flatnonzero(y - network.beta * r <= 0),
+        top=np.flatnonzero(y + network.beta * r >= packing.height),
+        anchor=0,
+        fixed_dofs=np.zeros(0, np.int64),
+        loaded_dofs=np.zeros(0, np.int64),
+        load_sign=np.zeros(0),
+    )
+
+
+@functools.lru_cache(maxsize=4)
+def packed_specimen(side: float, geometry: str = "chords", seed: int = 0, beta: float = 1.2):
+    """A real 3D packing (the Fuller grading) of a cube of ``side`` in and its network."""
+    from rigidint.model.gradation import Gradation
+    from rigidint.model.network import build_network
+    from rigidint.model.packing3d import pack_spheres
+
+    p = pack_spheres(side, side, side, Gradation("fuller"), seed, beta=beta)
+    return specimen_of(p, build_network(p, beta, geometry))
+
+
+class PackedSimulation(FakeSimulation):
+    """FakeSimulation's events on a real packing (``side``, ``geometry``)."""
+
+    side = 8.0
+    geometry = "chords"
+
+    def make_specimen(self) -> Specimen:
+        return packed_specimen(self.side, self.geometry)

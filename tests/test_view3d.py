@@ -5,6 +5,7 @@ state at the shown event."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -58,6 +59,23 @@ def test_the_tangent_frame_is_the_contracts():
         assert np.allclose(t1[k], want / np.linalg.norm(want))
 
 
+def test_a_lattice_facet_is_the_square_worked_out_by_hand():
+    """Between the spheres at (0.5, 0.5, 0.5) and (1.5, 0.5, 0.5): n = e_x, and (ties: the
+    lowest axis, y) t1 = e_x x e_y = e_z, t2 = n x t1 = -e_y; the square of side 1 at
+    c = (1, 0.5, 0.5), counter-clockwise about n."""
+    x = SPEC.packing.x
+    a = int(np.flatnonzero((x == [0.5, 0.5, 0.5]).all(axis=1))[0])
+    b = int(np.flatnonzero((x == [1.5, 0.5, 0.5]).all(axis=1))[0])
+    q = int(np.flatnonzero((SPEC.i == min(a, b)) & (SPEC.j == max(a, b)))[0])
+    t1, t2 = SPEC.network.frame
+    assert np.allclose(t1[q], [0, 0, 1]) and np.allclose(t2[q], [0, -1, 0])
+    assert np.allclose(np.column_stack(tangent_frame(SPEC.network.n)), np.column_stack((t1, t2)))
+    offsets, v = facet_polygons(SPEC, np.array([q]))
+    want = {(1.0, 0.5 + dy, 0.5 + dz) for dy in (-0.5, 0.5) for dz in (-0.5, 0.5)}
+    assert {tuple(p) for p in np.round(v, 12).tolist()} == want
+    assert np.allclose(polygon_normals(offsets, v), [[1, 0, 0]])
+
+
 def test_power_facets_are_the_networks_polygons_and_fan_into_their_area():
     ids = np.array([7, 0, 31, 12])
     offsets, v = facet_polygons(SPEC, ids)
@@ -78,14 +96,19 @@ def test_chord_facets_are_circles_on_the_radical_plane():
     assert np.array_equal(np.diff(offsets), np.full(len(ids), CIRCLE_POINTS))
     owner = np.repeat(ids, CIRCLE_POINTS)
     d = v - net.c[owner]
-    rho = math.sqrt((net.beta * 0.45) ** 2 - 0.5**2)  # sqrt(R^2 - a^2)
-    assert np.allclose(np.linalg.norm(d, axis=1), rho)
+    rho = np.sqrt((net.beta * 0.45) ** 2 - net.a_i**2)  # sqrt(R^2 - a^2)
+    assert np.allclose(np.linalg.norm(d, axis=1), rho[owner])
     assert np.abs(np.sum(d * net.n[owner], axis=1)).max() < 1e-12  # in the facet's plane
     assert np.allclose(polygon_normals(offsets, v), net.n)
-    # rho was chosen so that pi rho^2 is the square's area: the 12-gon has 12/(2 pi) sin(30 deg)
+    # the axis neighbours' circle has the square's area (that beta): pi rho^2 = 1
+    axis = np.isclose(net.a_i, 0.5)
+    assert axis.sum() == 3 * 5 * 3 + 4 * 4 * 3 + 4 * 5 * 2
+    assert np.allclose(np.pi * rho[axis] ** 2, 1.0)
+    # the fan of a 12-gon: 12/2 sin(30 deg) rho^2
     mv, mf = fan(offsets, v)
+    k = CIRCLE_POINTS
     assert mesh_area(mv, mf) == pytest.approx(
-        len(ids) * CIRCLE_POINTS / 2 * math.sin(2 * math.pi / CIRCLE_POINTS) * rho**2, rel=1e-6
+        float(np.sum(k / 2 * math.sin(2 * math.pi / k) * rho**2)), rel=1e-6
     )
 
 
@@ -165,9 +188,11 @@ def test_describe_gives_a_facets_three_forces_and_a_spheres_six_dofs():
     q = int(np.argmax(st.ratio))
     text = describe3d(sim.specimen, st, sim.events, Pick("interface", q), US)
     assert f"**Facet {q}** between spheres {sim.specimen.i[q]} and {sim.specimen.j[q]}" in text
-    for name, k in (("Q_n", None), ("Q_t1", 0), ("Q_t2", 1)):
-        val = st.Qn[q] if k is None else st.Qt[q, k]
-        assert f"{name} = {US.F(val)}" in text
+    assert f"Q_n = {US.F(st.Qn[q])}, shear |Q_t| = {US.F(st.Qt[q])}" in text
+    # a state with the shear's two components in the facet's frame shows both
+    two = dataclasses.replace(st, Qt=np.column_stack([st.Qt, -2 * st.Qt]))
+    text2 = describe3d(sim.specimen, two, sim.events, Pick("interface", q), US)
+    assert f"Q_t1 = {US.F(st.Qt[q])}, Q_t2 = {US.F(-2 * st.Qt[q])}" in text2
     assert "not cracked" in text
     c = int(sim.events[0].cracked[0])
     assert "cracked at event 1" in describe3d(
@@ -214,7 +239,7 @@ def test_the_viewer_draws_the_state_at_the_shown_event(viewer3d):
             s.step_back(3)
         assert s.wait_idle(20)
         f = s.last_frame
-        sim = s3.FakeSimulation(None)
+        sim = type(s.simulation)(None)  # (an independent one of the same kind)
         for _ in f.history:
             sim.step()
         st = sim.state(f.shown)
