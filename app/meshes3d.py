@@ -20,10 +20,10 @@ from rigidint.solve.engine import State
 
 from .layers import Cells, Lines
 
-SPHERE_SUBDIVISIONS = 1  # an icosphere of 80 triangles per sphere
+SPHERE_SUBDIVISIONS = 0  # an icosahedron: 20 triangles per sphere (smooth-shaded)
 SPHERE_SCALE = 0.8  # spheres are drawn at this fraction of their radius: the facets show
 CELL_SCALE = 0.75  # power cells are drawn shrunk toward their centre: the gaps outline them
-CIRCLE_POINTS = 12  # points of a chord facet's circle
+CIRCLE_POINTS = 8  # points of a chord facet's circle (an octagon: 6 triangles)
 SECTION_MAX = 0.95  # the section slider cuts away at most this fraction of the depth
 
 

@@ -50,6 +50,9 @@ LAYERS = {
     "now": "Cracking at the shown event",
     "ghosts": "Earlier runs (plots)",
 }
+#: the meshes' material: three.js' toon material, lit like the standard one but far cheaper
+#: per pixel for a software renderer
+MATERIAL = "toon3"
 FOV = math.radians(45.0)  # the camera's vertical field of view
 #: the direction from the prism's centre to the fitted camera: in front (z = D side), a little
 #: to the right and above, so that three faces show
@@ -157,7 +160,7 @@ class View3D:
             v,
             f,
             color=rgb,
-            material="standard",
+            material=MATERIAL,
             flat_shading=True,
             side="double",
             cast_shadow=False,
@@ -329,7 +332,7 @@ class View3D:
             batched_scales=(SPHERE_SCALE * r).astype(np.float32),
             batched_colors=colors,
             lod="off",
-            material="standard",
+            material=MATERIAL,
             cast_shadow=False,
             receive_shadow=False,
         )

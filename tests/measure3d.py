@@ -1,5 +1,6 @@
 """Measure the 3D explorer in headless Chromium (software WebGL): ``python tests/measure3d.py
-[--side 11.2] [--geometry chords|power] [--changes 10]`` (a harness beside the tests).
+{browser,render} [--side 11.2] [--geometry chords|power] [--changes 10]`` (a harness beside
+the tests).
 
 The scene is a real 3D packing (geom3d's pack_spheres, Fuller grading) of a cube of ``side`` in
 with its chord or power facets; the events are tests/synthetic3d.py's stand-in (one facet cracks
@@ -9,7 +10,9 @@ meshes, the websocket and the page's drawing.
 - updates shown per second while running (distinct status texts the page shows, seen by a
   MutationObserver), at the explorer's default speed and as fast as the events come;
 - the time from a control's change to the page's next frame on screen (its status changed,
-  plus two animation frames): Step, the event slider, the section plane, "Cracks only".
+  plus two animation frames): Step, the event slider, the section plane, "Cracks only";
+- ``render``: the canvas' frames per second at event 20 with every layer, only the spheres,
+  only the force levels, or nothing shown (a tiny node toggles 20 times a second).
 """
 
 from __future__ import annotations
@@ -17,16 +20,19 @@ from __future__ import annotations
 import argparse
 import statistics
 import tempfile
+import threading
 import time
 
+import numpy as np
 import synthetic3d as s3
-from measure import WATCH, _page, _viewer
+from measure import RAF_RATE, WATCH, _page, _viewer
 
 import rigidint
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python tests/measure3d.py", description=__doc__)
+    ap.add_argument("what", choices=("browser", "render"))
     ap.add_argument("--side", type=float, default=11.2)
     ap.add_argument("--geometry", default="chords", choices=("chords", "power"))
     ap.add_argument("--changes", type=int, default=10)
@@ -67,6 +73,9 @@ def main(argv: list[str] | None = None) -> int:
             s = v.session
             s.wait_idle(60)
             page.wait_for_timeout(2000)
+            if args.what == "render":
+                render(server, page, v)
+                return 0
             for speed in (s.speed, 0.0):
                 s.set_speed(speed)
                 page.evaluate(WATCH)
@@ -131,6 +140,48 @@ def main(argv: list[str] | None = None) -> int:
         app.close()
         server.stop()
     return 0
+
+
+def render(server, page, v) -> None:
+    tick = server.scene.add_line_segments(
+        "/measure/tick", np.zeros((1, 2, 3), np.float32), (255, 255, 255), thickness=1.0
+    )
+    v.session.step(20)
+    v.session.wait_idle(60)
+    page.wait_for_timeout(3000)
+    view = v.view
+    d = view.drawn
+    print(
+        f"  event 20: {[len(d[f'band{k}']) for k in range(3)]} facets in the force levels, "
+        f"{len(d['cracks'])} cracked"
+    )
+    layers = {
+        "spheres": [view.spheres, *view.cells],
+        "levels": list(view.bands),
+        "cracks": [view.cracks],
+        "frame": list(view.frame_nodes),
+    }
+    for config in ("all", "only spheres", "only levels", "nothing"):
+        for name, hs in layers.items():
+            for h in hs:
+                if h is not None:
+                    h.visible = config == "all" or config == "only " + name
+        page.wait_for_timeout(1500)
+        stop = threading.Event()
+
+        def pump(stop=stop) -> None:
+            k = 0
+            while not stop.is_set():
+                tick.visible = bool(k % 2)
+                k += 1
+                time.sleep(0.05)
+
+        th = threading.Thread(target=pump, daemon=True)
+        th.start()
+        rates = [page.evaluate(RAF_RATE) for _ in range(3)]
+        stop.set()
+        th.join()
+        print(f"  {config:12s}: {statistics.median(rates):5.1f} canvas frames/s", flush=True)
 
 
 if __name__ == "__main__":
