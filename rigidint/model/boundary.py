@@ -39,10 +39,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .frame import facet_frame
 from .network import EdgeFacets, Network
 from .packing import Packing
 
 EDGES = ("bottom", "top", "left", "right")
+#: the prism's six faces in 3D (docs/model3d.md), in the order of ``EdgeFacets.edge``: the four
+#: edges of 2D become the faces y = 0, y = H, x = 0, x = W; then z = 0 (front) and z = D (back)
+FACES = (*EDGES, "front", "back")
 
 
 @dataclass(frozen=True)
@@ -63,14 +67,27 @@ class BoundaryInterfaces:
         return len(self.disc)
 
 
-def edge_distance(x: np.ndarray, edge: str, width: float, height: float) -> np.ndarray:
-    """(N,) in: distance of the points x (N, 2) from the edge's line (signed: > 0 inside)."""
+def edge_distance(
+    x: np.ndarray, edge: str, width: float, height: float, depth: float = 0.0
+) -> np.ndarray:
+    """(N,) in: distance of the points x (N, 2) from the edge's line, or of x (N, 3) from the
+    face's plane (signed: > 0 inside)."""
+    if edge == "front":
+        return x[:, 2]
+    if edge == "back":
+        return depth - x[:, 2]
     return {
         "bottom": x[:, 1],
         "top": height - x[:, 1],
         "left": x[:, 0],
         "right": width - x[:, 0],
     }[edge]
+
+
+#: the outward unit normal of each face in 3D, in FACES order
+FACE_NORMALS = np.array(
+    [[0, -1, 0], [0, 1, 0], [-1, 0, 0], [1, 0, 0], [0, 0, -1], [0, 0, 1]], dtype=float
+)
 
 
 _NORMAL = {"bottom": (0.0, -1.0), "top": (0.0, 1.0), "left": (-1.0, 0.0), "right": (1.0, 0.0)}
@@ -81,6 +98,8 @@ def boundary_interfaces(
 ) -> BoundaryInterfaces:
     """The boundary interfaces on ``edges``: of the discs whose influence circle crosses one
     (chords), or the power cells' facets on them (power)."""
+    if packing.dim == 3:
+        return _boundary3d(packing, network, edges)
     if network.edges is not None:
         return _power_boundary(packing, network.edges, edges)
     x, r = packing.x, packing.r
@@ -140,6 +159,55 @@ def _power_boundary(
     )
 
 
+def _boundary3d(packing: Packing, network: Network, faces: tuple[str, ...]) -> BoundaryInterfaces:
+    """The boundary facets on the prism's ``faces`` (docs/model3d.md): with chords, of the
+    spheres whose influence sphere crosses a face at d < R (the circle of radius
+    sqrt(R^2 - d^2) about the foot of x_i, area pi (R^2 - d^2)); with the network's own face
+    facets (``network.edges``: power cells, a lattice's squares), those. Face by face in FACES
+    order, by sphere id within; s (nb, 2) is the offset of c from the foot in the facet frame."""
+    x, r = packing.x, packing.r
+    W, H, D = packing.width, packing.height, packing.depth
+    want = [FACES.index(f) for f in faces]
+    if network.edges is not None:
+        f = network.edges
+        sel = np.flatnonzero(np.isin(f.edge, want))
+        sel = sel[np.lexsort((f.disc[sel], f.edge[sel]))]
+        disc, edge, c, A = (
+            f.disc[sel].astype(np.int64),
+            f.edge[sel].astype(np.int64),
+            f.c[sel],
+            f.A[sel],
+        )
+        n = FACE_NORMALS[edge]
+        d = np.einsum("ij,ij->i", c - x[disc], n)
+    else:
+        R = network.beta * r
+        parts = []
+        for k in want:
+            dist = edge_distance(x, FACES[k], W, H, D)
+            ids = np.flatnonzero(dist < R)
+            parts.append((ids, np.full(len(ids), k), dist[ids]))
+        disc = np.concatenate([p[0] for p in parts] + [np.zeros(0, np.int64)]).astype(np.int64)
+        edge = np.concatenate([p[1] for p in parts] + [np.zeros(0, np.int64)]).astype(np.int64)
+        d = np.concatenate([p[2] for p in parts] + [np.zeros(0)])
+        n = FACE_NORMALS[edge]
+        c = x[disc] + d[:, None] * n
+        Rd = R[disc]
+        A = np.pi * np.maximum(Rd * Rd - d * d, 0.0)
+    t1, t2 = facet_frame(n) if len(n) else (n.copy(), n.copy())
+    off = c - x[disc] - d[:, None] * n
+    return BoundaryInterfaces(
+        disc=disc,
+        edge=edge,
+        c=c.reshape(-1, 3),
+        n=n.reshape(-1, 3),
+        d=d,
+        A=A,
+        h=d - r[disc],
+        s=np.column_stack([np.einsum("ij,ij->i", off, t1), np.einsum("ij,ij->i", off, t2)]),
+    )
+
+
 def with_boundary(
     packing: Packing, network: Network, bnd: BoundaryInterfaces
 ) -> tuple[Packing, Network]:
@@ -151,14 +219,19 @@ def with_boundary(
     # the point lies at the foot of x_i on the edge, x_i + d n = c - s t, so that c = x_i + a_i n
     # + s t holds from both sides with one s (a_j = 0); its rotation is held, so it moves the
     # edge's piece like any point of it (chords: s = 0, the point is c)
-    t = np.column_stack([-bnd.n[:, 1], bnd.n[:, 0]])
-    pts = bnd.c - bnd.s[:, None] * t
+    if packing.dim == 3:  # the foot of x_i on the face: c less its offset in the frame
+        t1, t2 = facet_frame(bnd.n)
+        pts = bnd.c - bnd.s[:, :1] * t1 - bnd.s[:, 1:] * t2
+    else:
+        t = np.column_stack([-bnd.n[:, 1], bnd.n[:, 0]])
+        pts = bnd.c - bnd.s[:, None] * t
     ext = Packing(
         x=np.vstack([packing.x, pts]),
         r=np.concatenate([packing.r, np.zeros(bnd.m)]),
         width=packing.width,
         height=packing.height,
         class_edges=packing.class_edges,
+        depth=packing.depth,
     )
     i = np.concatenate([network.i, bnd.disc])
     j = np.concatenate([network.j, N + np.arange(bnd.m)])
@@ -173,7 +246,7 @@ def with_boundary(
         a_j=np.concatenate([network.a_j, np.zeros(bnd.m)])[order],
         A=np.concatenate([network.A, bnd.A])[order],
         h=np.concatenate([network.h, bnd.h])[order],
-        s=np.concatenate([network.s, bnd.s])[order],
+        s=(np.concatenate if packing.dim == 2 else np.vstack)([network.s, bnd.s])[order],
         geometry=network.geometry,
         edges=network.edges,
     )

@@ -54,10 +54,16 @@ class Packing:
     width: float  # in
     height: float  # in
     class_edges: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (K+1,) in, diameters
+    depth: float = 0.0  # in; 0 means 2D
 
     @property
     def n(self) -> int:
         return len(self.r)
+
+    @property
+    def dim(self) -> int:
+        """2 or 3, from ``x.shape[1]``."""
+        return int(self.x.shape[1])
 
     def area_fractions(self) -> dict[str, float]:
         """Measured disc area over specimen area, per size class and in all."""

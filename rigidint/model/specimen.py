@@ -24,7 +24,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from ..errors import RigidintError
-from .boundary import EDGES, boundary_interfaces, edge_distance, with_boundary
+from .boundary import EDGES, FACES, boundary_interfaces, edge_distance, with_boundary
 from .cracks import crack_cut
 from .network import Network
 from .packing import Packing
@@ -91,17 +91,27 @@ class Support:
     uy: str = FREE
     rotation: str = FREE
     anchor: bool = False
+    uz: str = FREE  # 3D: u_z (``rotation`` then holds all three rotations)
 
     @property
     def acts(self) -> bool:
         """Whether the support prescribes anything (a loaded or supported region)."""
         return self.anchor or any(c != FREE for c in (self.ux, self.uy, self.rotation))
 
-    def distance(self, points: np.ndarray, width: float, height: float) -> np.ndarray:
+    def components(self, dim: int) -> tuple[str, ...]:
+        """What the support does to each DOF of a particle: (u_x, u_y, omega) in 2D,
+        (u_x, u_y, u_z, w_x, w_y, w_z) in 3D."""
+        if dim == 3:
+            return (self.ux, self.uy, self.uz, self.rotation, self.rotation, self.rotation)
+        return (self.ux, self.uy, self.rotation)
+
+    def distance(
+        self, points: np.ndarray, width: float, height: float, depth: float = 0.0
+    ) -> np.ndarray:
         """(n,) in: distance of ``points`` (n, 2) from the region (its edge line, or its box;
-        0 inside the box)."""
+        0 inside the box); in 3D of points (n, 3) from a face's plane (a box spans the depth)."""
         if isinstance(self.region, str):
-            return np.abs(edge_distance(points, self.region, width, height))
+            return np.abs(edge_distance(points, self.region, width, height, depth))
         x0, y0, x1, y1 = self.region
         dx = np.maximum(np.maximum(x0 - points[:, 0], points[:, 0] - x1), 0.0)
         dy = np.maximum(np.maximum(y0 - points[:, 1], points[:, 1] - y1), 0.0)
@@ -118,6 +128,10 @@ class Support:
             return x - R < 0
         if reg == "right":
             return x + R > packing.width
+        if reg == "front":
+            return packing.x[:, 2] - R < 0
+        if reg == "back":
+            return packing.x[:, 2] + R > packing.depth
         assert not isinstance(reg, str)
         x0, y0, x1, y1 = reg
         return (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
@@ -161,17 +175,32 @@ class Specimen:
     n_discs: int = -1
     stiffness: str = "gap"  # the length k divides by (STIFFNESSES)
 
+    @property
+    def dim(self) -> int:
+        """2 or 3."""
+        return self.packing.dim
+
+    @property
+    def dof(self) -> int:
+        """DOFs per particle: 3 in 2D (u_x, u_y, omega), 6 in 3D (u, w)."""
+        return 3 if self.packing.dim == 2 else 6
+
     def free_mask(self, active: np.ndarray, anchors: np.ndarray) -> np.ndarray:
-        """(3N,) bool: DOFs solved for, given the active particles and extra u_x anchors."""
-        free = np.repeat(active, 3)
+        """(dof N,) bool: DOFs solved for, given the active particles and extra anchors (u_x
+        held; in 3D u_x and u_z)."""
+        d = self.dof
+        free = np.repeat(active, d)
         free[self.fixed_dofs] = False
         free[self.loaded_dofs] = False
-        free[3 * np.flatnonzero(anchors)] = False
+        ps = np.flatnonzero(anchors)
+        free[d * ps] = False
+        if d == 6:
+            free[d * ps + 2] = False
         return free
 
     def unit_displacement(self) -> np.ndarray:
-        """(3N,) prescribed displacements for w = 1 (zero elsewhere)."""
-        u0 = np.zeros(3 * self.packing.n)
+        """(dof N,) prescribed displacements for w = 1 (zero elsewhere)."""
+        u0 = np.zeros(self.dof * self.packing.n)
         u0[self.loaded_dofs] = self.load_sign
         return u0
 
@@ -258,8 +287,15 @@ def build_specimen(
     region (its edge line, or its box) never crack (their R_v is infinite).
     cracks: pre-crack polylines (cracks.py), which cut the interfaces they cross like the notch.
     stiffness: "gap" (k over the mortar gap h, the paper's) or "length" (over l = a_i + a_j).
+    In 3D (docs/model3d.md) the facet area replaces A t (``thickness`` is not used), the faces
+    replace the edges, and the anchor holds u_x and u_z of one support particle and the
+    farthest one along x holds its u_z (the rotation about y).
     """
-    H, W = packing.height, packing.width
+    H, W, D = packing.height, packing.width, packing.depth
+    dim = packing.dim
+    if dim == 3:
+        thickness = 1.0  # the facet area is A t
+    names = FACES if dim == 3 else EDGES
     if not (np.isfinite(thickness) and thickness > 0):
         raise RigidintError(f"specimen.thickness: must be > 0, got {thickness}")
     if boundary not in BOUNDARIES:
@@ -300,22 +336,23 @@ def build_specimen(
                     '"interfaces": the displacement is prescribed at interface centers, '
                     'points without a rotation; use "free" or boundary = "particles"'
                 )
-        edges = tuple(e for e in EDGES if any(s.region == e and s.acts for s in supports))
+        edges = tuple(e for e in names if any(s.region == e and s.acts for s in supports))
         bnd = boundary_interfaces(packing, network, edges)
         packing, network = with_boundary(packing, network, bnd)
     n = packing.n
     point = np.arange(n) >= n_discs
     # per particle and component: 0 free, 1 fixed, +-2 loaded (sign of w)
-    code = np.zeros((n, 3), np.int8)
+    dof = 3 if dim == 2 else 6
+    code = np.zeros((n, dof), np.int8)
     anchor_region = np.zeros(n, bool)
     for k, sup in enumerate(supports):
         if on_edge and isinstance(sup.region, str):
             mem = np.zeros(n, bool)
-            mem[n_discs:] = bnd.edge == EDGES.index(sup.region)
+            mem[n_discs:] = bnd.edge == names.index(sup.region)
         else:
             mem = np.zeros(n, bool)
             mem[:n_discs] = sup.members(discs, R)
-        for c, what in enumerate((sup.ux, sup.uy, sup.rotation)):
+        for c, what in enumerate(sup.components(dim)):
             if what == FREE:
                 continue
             val = {FIXED: 1, LOAD: 2, NEG_LOAD: -2}[what]
@@ -380,7 +417,13 @@ def build_specimen(
         )
     code[~kept] = 0
     code[anchor, 0] = code[anchor, 0] or 1
-    code[kept & point, 2] = 1  # a point's rotation acts on nothing (a_j = 0): hold it
+    if dim == 3:
+        code[anchor, 2] = code[anchor, 2] or 1
+        twist, comp = _twist(packing.x, bottoms[kept[bottoms]], anchor)
+        code[twist, comp] = code[twist, comp] or 1
+        code[kept & point, 3:] = 1  # a point's rotation acts on nothing: hold it
+    else:
+        code[kept & point, 2] = 1  # a point's rotation acts on nothing (a_j = 0): hold it
     flat = code.reshape(-1)
     exist = alive & kept[network.i] & kept[network.j]
     nid = np.flatnonzero(exist)
@@ -397,7 +440,7 @@ def build_specimen(
         near = np.zeros(len(nid), bool)
         for sup in supports:
             if sup.acts:
-                near |= sup.distance(centers, W, H) < bonded_layer
+                near |= sup.distance(centers, W, H, D) < bonded_layer
         strength = np.where(near, np.inf, strength)
     return Specimen(
         packing=packing,
@@ -424,12 +467,26 @@ def build_specimen(
     )
 
 
+def _twist(x: np.ndarray, bottoms: np.ndarray, anchor: int) -> tuple[int, int]:
+    """3D: (particle, component) that holds the rotation about y left by a support that fixes
+    u_y only: the support particle farthest from the anchor along x (the lowest id on a tie),
+    its u_z; u_x where it lies beside the anchor along z instead."""
+    dx = np.abs(x[bottoms, 0] - x[anchor, 0])
+    dz = np.abs(x[bottoms, 2] - x[anchor, 2])
+    k = int(np.lexsort((bottoms, -dx))[0])
+    if dx[k] > 0:
+        return int(bottoms[k]), 2
+    k = int(np.lexsort((bottoms, -dz))[0])
+    return int(bottoms[k]), 0
+
+
 def _clash(
     supports: tuple[Support, ...], k: int, p: int, c: int, discs: Packing, R: np.ndarray
 ) -> str:
     """The message for particle p given two conditions on component c by support k: names
     interfaces.beta where the influence circles (radius beta r) alone make the regions meet."""
-    comp = ("ux", "uy", "rotation")[c]
+    comps = ("ux", "uy", "rotation") if discs.dim == 2 else ("ux", "uy", "uz") + ("rotation",) * 3
+    comp = comps[c]
     if p < discs.n:
         ones = [s.members(discs, discs.r)[p] for s in supports[: k + 1]]
         if not (ones[k] and any(ones[:k])):  # with beta = 1 particle p is not in both regions

@@ -16,6 +16,7 @@ import numpy as np
 from scipy.sparse import csr_matrix, diags
 
 from ..model.specimen import Specimen
+from .assembly3d import DOF_3D, ROWS_3D, kinematic_matrix3d
 
 #: DOFs per particle in 2D (u_x, u_y, omega) and rows of B per interface (opening, sliding)
 DOF_PER_PARTICLE = 3
@@ -35,8 +36,22 @@ class Kinematics:
 
     @classmethod
     def of(cls, spec: Specimen) -> Kinematics:
+        """B of the specimen's geometry: 3 DOFs and 2 rows in 2D, 6 and 3 in 3D (assembly3d)."""
+        if spec.dim == 3:
+            net, nid = spec.network, spec.network_id
+            B = kinematic_matrix3d(
+                spec.packing.x, spec.i, spec.j, net.c[nid], net.n[nid], spec.packing.n
+            )
+            return cls(B, B.T.tocsr(), spec.unit_displacement(), DOF_3D, ROWS_3D)
         B = kinematic_matrix(spec)
         return cls(B, B.T.tocsr(), spec.unit_displacement(), DOF_PER_PARTICLE, ROWS_PER_INTERFACE)
+
+    def shear(self, q: np.ndarray) -> np.ndarray:
+        """(m,) the shear of per-row values q (rows * m,): the one shear row in 2D (signed),
+        the magnitude of the shear components in 3D."""
+        if self.rows == 2:
+            return q[1::2]
+        return np.sqrt(np.sum(q.reshape(-1, self.rows)[:, 1:] ** 2, axis=1))
 
     def initial_rows(self, spec: Specimen) -> np.ndarray:
         """(rows * m,) lbf/in: k_n on the normal row, k_t on each shear row."""

@@ -62,9 +62,11 @@ def check_material(E: float, G: float, ft: float) -> None:
 
 
 def plate_stiffness(spec) -> float:
-    """lbf/in: E * t * width / height, the secant stiffness of a homogeneous plate."""
+    """lbf/in: E * t * width / height, the secant stiffness of a homogeneous plate (3D:
+    E * width * depth / height, of a homogeneous prism)."""
     p = spec.packing
-    return spec.material.E * spec.thickness * p.width / p.height
+    across = p.depth if p.dim == 3 else spec.thickness
+    return spec.material.E * across * p.width / p.height
 
 
 def check_carries(P0: float, spec) -> None:

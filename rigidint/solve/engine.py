@@ -62,12 +62,12 @@ class State:
     cracked: np.ndarray  # (m,) bool
     gone: np.ndarray  # (m,) bool: interfaces of particles that left
     active: np.ndarray  # (N,) bool: particles still in the system
-    u: np.ndarray  # (N, dof): u_x, u_y (in), omega (rad) in 2D
+    u: np.ndarray  # (N, dof): u_x, u_y (in), omega (rad) in 2D; u_x, u_y, u_z, w_x, w_y, w_z in 3D
     Qn: np.ndarray  # (m,) lbf: normal force (positive = tension)
-    Qt: np.ndarray  # (m,) lbf: shear force
+    Qt: np.ndarray  # (m,) lbf: shear force (3D: its magnitude)
     ratio: np.ndarray  # (m,) Qn / R_v (0 on cracked and gone interfaces)
     opening: np.ndarray  # (m,) in: v_n = n . (u_j - u_i) at the interface centre (+ = opening)
-    slip: np.ndarray  # (m,) in: v_t = t . (u_j - u_i) - a_i omega_i - a_j omega_j
+    slip: np.ndarray  # (m,) in: v_t = t . (u_j - u_i) - a_i omega_i - a_j omega_j (3D: |v_t|)
 
 
 @dataclass(frozen=True)
@@ -254,13 +254,7 @@ class Engine:
         not to a small energy near separation; a solution with a mechanism's garbage in it is
         off by the order of P itself."""
         _, qn, qt, P = out
-        inv, r = self.crack.inv_k, self.kin.rows
-        if self.forces.geometry is not None:  # large specimens: one compiled pass
-            from .kernels import spring_energy
-
-            energy = float(spring_energy(qn, qt, inv))
-        else:
-            energy = float(np.dot(qn * qn, inv[0::r]) + np.dot(qt * qt, inv[1::r]))
+        energy = self.forces.energy(qn, qt, self.crack.inv_k)
         P0 = self.num.P0 or checks.plate_stiffness(self.spec)
         return abs(P - energy) / max(energy, abs(P0))
 
@@ -270,12 +264,7 @@ class Engine:
     def openings(self, u: np.ndarray, es: np.ndarray) -> np.ndarray:
         """(len(es),) in: normal openings v_n of the interfaces ``es`` for the field u (their
         normal rows of B), without a product over all of B where the geometry is at hand."""
-        g = self.forces.geometry
-        if g is None:
-            return (self.kin.B @ u)[self.kin.rows * es]
-        d = self.kin.dof
-        i3, j3 = d * g.i[es], d * g.j[es]
-        return g.nx[es] * (u[j3] - u[i3]) + g.ny[es] * (u[j3 + 1] - u[i3 + 1])
+        return self.forces.openings(u, es, self.kin.dof)
 
     # -- particles that leave ------------------------------------------------------------------
     def _settle(self, candidates: np.ndarray) -> np.ndarray:
@@ -528,7 +517,7 @@ class Engine:
             Qt=snap.Qt * w,
             ratio=np.where(snap.cracked | snap.gone, 0.0, snap.Qn * w / self.spec.strength),
             opening=v[0 :: kin.rows],
-            slip=v[1 :: kin.rows],
+            slip=kin.shear(v),
         )
 
     def masks_at(self, k: int, before: bool = False):
@@ -558,7 +547,7 @@ class Engine:
         u = ReferenceSolver(kin.B, kin.u0, kin.dof).factorize(snap.k, free)
         q = snap.k * (kin.B @ u) * w
         P = float((kin.Bt @ q)[self.forces.load_dofs] @ self.forces.load_sign)
-        Qn, Qt = q[0 :: kin.rows], q[1 :: kin.rows]
+        Qn, Qt = q[0 :: kin.rows], kin.shear(q)
         ratio = np.where(snap.cracked | snap.gone, 0.0, Qn / self.spec.strength)
         v = kin.B @ (u * w)
         return State(
@@ -573,5 +562,5 @@ class Engine:
             Qt=Qt,
             ratio=ratio,
             opening=v[0 :: kin.rows],
-            slip=v[1 :: kin.rows],
+            slip=kin.shear(v),
         )

@@ -203,8 +203,9 @@ def factor_estimate(spec, engine: str = "auto") -> FactorEstimate:
     pos[keep] = np.arange(len(keep))
     live = spec.kept[spec.i] & spec.kept[spec.j]
     c = particle_fill(pos[spec.i[live]], pos[spec.j[live]], len(keep)).astype(float)
-    entries = int(9 * c.sum() + 3 * len(keep))
-    flops = float(np.sum((3 * c + 2) ** 2 + (3 * c + 1) ** 2 + (3 * c) ** 2))
+    d = spec.dof  # DOFs per particle: each particle's block is d x d
+    entries = int(d * d * c.sum() + d * len(keep))
+    flops = float(np.sum(sum((d * c + k) ** 2 for k in range(d - 1, -1, -1))))
     per_entry = REFERENCE_ENTRY if engine == "reference" else PER_ENTRY
     return FactorEstimate(
         len(keep),

@@ -284,7 +284,10 @@ class SawtoothLaw:
         rows = (r * crack[:, None] + np.arange(r)).ravel()
         k_old = k[rows]
         k_new = self.rows(crack)
-        q = np.column_stack([Qn[crack]] + [Qt[crack]] * (r - 1)).ravel()
+        # the shear rows share one stiffness: the shear's magnitude on the first of them, zero
+        # on the others, gives their energy (3D: |Q_t|^2 = Q_t1^2 + Q_t2^2)
+        zero = np.zeros(len(crack))
+        q = np.column_stack([Qn[crack], Qt[crack]] + [zero] * (r - 2)).ravel()
         with np.errstate(divide="ignore", invalid="ignore"):
             v = np.where(k_old > 0, q / k_old, 0.0)
         # released by the stiffness drops (a contact that stiffens a row dissipates nothing)

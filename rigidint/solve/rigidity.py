@@ -17,6 +17,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
+from ..model.frame import facet_frame
 from ..model.specimen import Specimen
 
 RANK_TOL = 1e-10
@@ -32,7 +33,8 @@ class Rigidity:
         n = spec.network.n[spec.network_id]
         c = spec.network.c[spec.network_id]
         x, r = spec.packing.x, spec.packing.r
-        t = np.column_stack([-n[:, 1], n[:, 0]])
+        d = spec.dof
+        self.dof = d
         # incidence: particle -> (interface, side) as CSR
         owner = np.concatenate([i, j])
         self.inc_ptr = np.concatenate([[0], np.cumsum(np.bincount(owner, minlength=N))])
@@ -44,12 +46,24 @@ class Rigidity:
         e = self.inc_e
         arm = c[e] - x[p]
         # a point particle (r = 0: a boundary interface's center) has arm 0: any scale will do
-        perp = np.column_stack([-arm[:, 1], arm[:, 0]]) / np.where(r[p] > 0, r[p], 1.0)[:, None]
-        self.row_n = np.column_stack([n[e], np.einsum("ij,ij->i", n[e], perp)])
-        self.row_t = np.column_stack([t[e], np.einsum("ij,ij->i", t[e], perp)])
-        bc = np.zeros((N, 3, 3))
+        scale = np.where(r[p] > 0, r[p], 1.0)[:, None]
+        if d == 3:
+            t = np.column_stack([-n[:, 1], n[:, 0]])
+            perp = np.column_stack([-arm[:, 1], arm[:, 0]]) / scale
+            self.row_n = np.column_stack([n[e], np.einsum("ij,ij->i", n[e], perp)])
+            #: (2m, shear rows, dof): the shear rows on the particle's DOFs
+            self.row_t = np.column_stack([t[e], np.einsum("ij,ij->i", t[e], perp)])[:, None, :]
+        else:  # 3D: a row along direction v is (v, (arm x v) / r) on (u, w r)
+            t1, t2 = facet_frame(n)
+            ne = n[e]
+            self.row_n = np.hstack([ne, np.cross(arm, ne) / scale])
+            self.row_t = np.stack(
+                [np.hstack([t[e], np.cross(arm, t[e]) / scale]) for t in (t1, t2)], axis=1
+            )
+        self.shear_rows = self.row_t.shape[1]
+        bc = np.zeros((N, d, d))
         for dofs in (spec.fixed_dofs, spec.loaded_dofs):
-            bc[dofs // 3, dofs % 3, dofs % 3] = 1.0
+            bc[dofs // d, dofs % d, dofs % d] = 1.0
         self.bc = bc
         self.bc_rows = np.rint(np.trace(bc, axis1=1, axis2=2)).astype(np.int64)
 
@@ -74,15 +88,16 @@ class Rigidity:
             todo = todo[active[todo]]
             if not len(todo):
                 break
-            # rank < 3 and rank == rows needs rows <= 2: count rows first (cheap), then test
-            # only those few particles
-            todo = todo[self._rows(todo, cracked, gone, extra_bc) <= 2]
+            # rank < dof and rank == rows needs rows < dof: count rows first (cheap), then
+            # test only those few particles
+            d = self.dof
+            todo = todo[self._rows(todo, cracked, gone, extra_bc) <= d - 1]
             if not len(todo):
                 break
             gram, rows = self._gram(todo, cracked, gone, extra_bc)
             lam = np.linalg.eigvalsh(gram)
-            rank = np.sum(lam > RANK_TOL * np.maximum(lam[:, 2:], 1e-300), axis=1)
-            bad = todo[(rank < 3) & (rank == rows)]
+            rank = np.sum(lam > RANK_TOL * np.maximum(lam[:, d - 1 :], 1e-300), axis=1)
+            bad = todo[(rank < d) & (rank == rows)]
             if not len(bad):
                 break
             out.extend(bad.tolist())
@@ -104,12 +119,18 @@ class Rigidity:
         """Number of intact constraint rows of each particle in ``ps``."""
         rows = self.bc_rows[ps].copy()
         if extra_bc is not None:
-            rows += (extra_bc[ps] > 0) & (self.bc[ps, 0, 0] == 0)
+            for c in self._anchor_dofs():
+                rows += (extra_bc[ps] > 0) & (self.bc[ps, c, c] == 0)
+        k_t = self.shear_rows
         for k, p in enumerate(ps.tolist()):
             e = self.inc_e[self.inc_ptr[p] : self.inc_ptr[p + 1]]
             live = ~gone[e]
-            rows[k] += int(np.count_nonzero(live)) + int(np.count_nonzero(live & ~cracked[e]))
+            rows[k] += k_t * int(np.count_nonzero(live)) + int(np.count_nonzero(live & ~cracked[e]))
         return rows
+
+    def _anchor_dofs(self) -> tuple[int, ...]:
+        """The components an anchor holds: u_x (2D), u_x and u_z (3D)."""
+        return (0,) if self.dof == 3 else (0, 2)
 
     def _gram(self, ps: np.ndarray, cracked, gone, extra_bc) -> tuple[np.ndarray, np.ndarray]:
         lo, hi = self.inc_ptr[ps], self.inc_ptr[ps + 1]
@@ -125,18 +146,21 @@ class Rigidity:
         wn = (live & ~cracked[e]).astype(float)
         wt = live.astype(float)
         rn, rt = self.row_n[sel], self.row_t[sel]
-        contrib = (
-            wn[:, None, None] * rn[:, :, None] * rn[:, None, :]
-            + wt[:, None, None] * rt[:, :, None] * rt[:, None, :]
-        )
+        shear = wt[:, None, None] * rt[:, 0, :, None] * rt[:, 0, None, :]
+        for q in range(1, self.shear_rows):
+            shear = shear + wt[:, None, None] * rt[:, q, :, None] * rt[:, q, None, :]
+        contrib = wn[:, None, None] * rn[:, :, None] * rn[:, None, :] + shear
         gram = self.bc[ps].copy()
         if extra_bc is not None:
-            gram[:, 0, 0] += extra_bc[ps]
+            for c in self._anchor_dofs():
+                gram[:, c, c] += extra_bc[ps]
         np.add.at(gram, which, contrib)
         rows = np.rint(np.trace(self.bc[ps], axis1=1, axis2=2)).astype(np.int64)
-        rows += np.bincount(which, weights=wn + wt, minlength=len(ps)).astype(np.int64)
+        w_rows = wn + self.shear_rows * wt if self.shear_rows > 1 else wn + wt
+        rows += np.bincount(which, weights=w_rows, minlength=len(ps)).astype(np.int64)
         if extra_bc is not None:
-            rows += np.rint(extra_bc[ps]).astype(np.int64) * (self.bc[ps, 0, 0] == 0)
+            for c in self._anchor_dofs():
+                rows += np.rint(extra_bc[ps]).astype(np.int64) * (self.bc[ps, c, c] == 0)
         return gram, rows
 
 
@@ -165,8 +189,9 @@ def split_clusters(spec: Specimen, active: np.ndarray, gone: np.ndarray, anchors
     leave: list[np.ndarray] = []
     new_anchor: list[int] = []
     has_ux = np.zeros(N, bool)
+    d = spec.dof
     for dofs in (spec.fixed_dofs, spec.loaded_dofs):
-        has_ux[dofs[dofs % 3 == 0] // 3] = True
+        has_ux[dofs[dofs % d == 0] // d] = True
     x = spec.packing.x[:, 0]
     for comp in np.unique(lab[lab >= 0]):
         members = np.flatnonzero(lab == comp)
