@@ -29,6 +29,7 @@ from .io.particles import read_particles
 from .model.gradation import Gradation
 from .model.network import Network, build_network
 from .model.packing import Packing, pack
+from .model.packing3d import pack_spheres
 from .model.specimen import TENSION, Material, Notch, Specimen, Support, build_specimen
 from .scene import Scene
 from .solve.engine import Engine
@@ -39,6 +40,8 @@ from .solve.laws import LawParams
 STAGE_OF = {
     "specimen.width": "packing",
     "specimen.height": "packing",
+    "specimen.dimension": "packing",
+    "specimen.depth": "packing",
     "specimen.thickness": "specimen",
     "specimen.boundary": "specimen",
     "specimen.boundary_strength": "specimen",
@@ -94,6 +97,7 @@ class PackingParams:
     gradation: Gradation | None = None
     seed: int = 0
     gap: tuple[float, float] = (0.02, 0.1)
+    depth: float = 0.0  # in; > 0: spheres in the 3D prism (specimen.dimension = 3)
 
     @classmethod
     def from_scene(cls, scene: Scene) -> PackingParams:
@@ -101,12 +105,18 @@ class PackingParams:
         width = None if s["width"] == "auto" else s["width"]
         if p["file"]:
             return cls(width, s["height"], file=p["file"])
-        return cls(width, s["height"], "", gradation(scene), p["seed"], tuple(p["gap"]))
+        depth = float(s["depth"]) if s["dimension"] == 3 else 0.0
+        return cls(width, s["height"], "", gradation(scene), p["seed"], tuple(p["gap"]), depth)
 
     def build(self) -> Packing:
         if self.file:
             return read_particles(self.file, self.width, self.height)
         assert self.gradation is not None
+        if self.depth > 0:
+            assert self.width is not None  # the scene asks a number in 3D
+            return pack_spheres(
+                self.width, self.height, self.depth, self.gradation, self.seed, self.gap
+            )
         return pack(self.gradation, self.width, self.height, self.seed, self.gap)
 
 
@@ -152,6 +162,7 @@ class SpecimenParams:
                 e["uy"],
                 e["rotation"],
                 e["anchor"],
+                e["uz"],
             )
             for e in scene["supports"]
         )

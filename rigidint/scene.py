@@ -32,6 +32,9 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], Any]]] = {
         "boundary": ((str,), "particles"),
         "boundary_strength": (_NUM, 1.0),
         "bonded_layer": (_NUM, 0.0),
+        # 3D (docs/model3d.md): spheres in the prism [0, width] x [0, height] x [0, depth]
+        "dimension": ((int,), 2),
+        "depth": (_NUM, 0.0),
     },
     "material": {"E": (_NUM, 2.84e6), "G": (_NUM, 1.42e6), "ft": (_NUM, 355.0)},
     "interfaces": {
@@ -87,7 +90,7 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], Any]]] = {
 TOP_LEVEL = {"title": (str,), "description": (str,)}
 #: keys of each [[supports]] entry (an array of tables); none given: the tension specimen of
 #: docs/model.md
-SUPPORT_KEYS = ("region", "ux", "uy", "rotation", "anchor")
+SUPPORT_KEYS = ("region", "ux", "uy", "rotation", "anchor", "uz")
 SUPPORT_VALUES = ("free", "fixed", "load", "-load")
 #: arrays of tables beside the tables of SCHEMA
 ARRAYS = ("supports", "cracks")
@@ -95,6 +98,8 @@ ARRAYS = ("supports", "cracks")
 CRACK_KEYS = ("points",)
 MAX_CRACKS, MAX_CRACK_POINTS = 1000, 10_000
 REGIONS = ("bottom", "top", "left", "right")
+#: the faces of the 3D prism beyond the four edges (z = 0, z = depth)
+REGIONS_3D = (*REGIONS, "front", "back")
 
 
 class SceneKeyError(RigidintError, KeyError):
@@ -402,9 +407,9 @@ def _supports(given: Any) -> list[dict[str, Any]]:
         name = f"supports[{k}]"
         region = g.get("region")
         if isinstance(region, str):
-            if region not in REGIONS:
+            if region not in REGIONS_3D:
                 raise RigidintError(
-                    f"{name}.region: {region!r} is not an edge ({', '.join(REGIONS)}) "
+                    f"{name}.region: {region!r} is not an edge ({', '.join(REGIONS_3D)}) "
                     "nor a box [x0, y0, x1, y1]"
                 )
         elif not (
@@ -422,7 +427,7 @@ def _supports(given: Any) -> list[dict[str, Any]]:
         entry: dict[str, Any] = {
             "region": region if isinstance(region, str) else [float(v) for v in region]
         }
-        for c in ("ux", "uy", "rotation"):
+        for c in ("ux", "uy", "uz", "rotation"):
             v = g.get(c, "free")
             if v not in SUPPORT_VALUES:
                 raise RigidintError(
@@ -434,7 +439,8 @@ def _supports(given: Any) -> list[dict[str, Any]]:
             raise RigidintError(f"{name}.anchor: expected true/false, got {anchor!r}")
         entry["anchor"] = anchor
         out.append(entry)
-    if out and not any(e[c] in ("load", "-load") for e in out for c in ("ux", "uy", "rotation")):
+    components = ("ux", "uy", "uz", "rotation")
+    if out and not any(e[c] in ("load", "-load") for e in out for c in components):
         raise RigidintError('supports: no support is loaded ("load" or "-load")')
     return out
 
@@ -496,8 +502,43 @@ MAX_SUPPORTS = 64
 MIN_THICKNESS = 1e-6
 
 
+def _check_dimension(v: dict[str, Any]) -> None:
+    """3D input (docs/model3d.md): a depth, a numeric width, no thickness, no pre-crack
+    polylines; in 2D no front or back face, no u_z (the depth is not read)."""
+    s = v["specimen"]
+    dim = s["dimension"]
+    if dim not in (2, 3):
+        raise RigidintError(f"specimen.dimension: must be 2 or 3, got {dim}")
+    if dim == 2:  # a depth is read only in 3D
+        for k, e in enumerate(v["supports"]):
+            if e["region"] in ("front", "back"):
+                raise RigidintError(
+                    f"supports[{k}].region: {e['region']!r} is a face of the 3D prism "
+                    "(specimen.dimension = 3)"
+                )
+            if e["uz"] != "free":
+                raise RigidintError(f"supports[{k}].uz: only with specimen.dimension = 3")
+        return
+    if not (math.isfinite(s["depth"]) and 0 < s["depth"] <= MAX_LENGTH):
+        raise RigidintError(
+            f"specimen.depth: must be in (0, {MAX_LENGTH:g}] in for specimen.dimension = 3, "
+            f"got {s['depth']:g}"
+        )
+    if s["width"] == "auto":
+        raise RigidintError('specimen.width: must be a number in 3D ("auto" is 2D only)')
+    if s["thickness"] != 1.0:
+        raise RigidintError(
+            "specimen.thickness: not used in 3D (the facet area replaces A t); leave it at 1"
+        )
+    if v["cracks"]:
+        raise RigidintError("cracks: pre-crack polylines are 2D only (specimen.dimension = 2)")
+    if v["particles"]["file"]:
+        raise RigidintError("particles.file: 3D specimens are packed (no particle file in 3D)")
+
+
 def _check_ranges(v: dict[str, dict[str, Any]], base: Path) -> None:
     s, m, p, r = v["specimen"], v["material"], v["particles"], v["run"]
+    _check_dimension(v)
     if s["width"] != "auto":
         _positive("specimen.width", s["width"])
     _positive("specimen.height", s["height"])

@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 from lattice3d import chord_network3d, cubic_network, cubic_packing, jittered_packing
 
-from rigidint.model.frame import facet_frame
-from rigidint.model.network import build_network
+from rigidint.model.network import build_network, facet_frame
 from rigidint.model.packing import Packing
 from rigidint.model.specimen import Material, Notch, build_specimen
 from rigidint.solve.assembly import Kinematics

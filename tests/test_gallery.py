@@ -25,7 +25,7 @@ from rigidint.solve.assembly import kinematic_matrix, row_stiffness
 from rigidint.solve.engine import Engine
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
-ALL = sorted(p.name for p in SCENES.glob("*.toml"))
+ALL = sorted(p.name for p in SCENES.glob("*.toml") if "3d" not in p.stem)  # 3D: test_3d_gallery
 SMALL_EVENTS = 25
 #: scenes too big for the suite run on a smaller specimen of the same material and gradation
 SMALL = {

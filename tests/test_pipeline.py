@@ -33,6 +33,9 @@ OTHER = {
     "output.states": [0, 5],
 }
 KEYS = [f"{t}.{k}" for t, keys in SCHEMA.items() for k in keys]
+#: the 3D keys change a scene that has a depth (the default scene is 2D)
+PRISM = {"specimen.width": 8.0, "specimen.depth": 4.0}
+BASE = {"specimen.dimension": PRISM, "specimen.depth": {**PRISM, "specimen.dimension": 3}}
 
 
 def _other(key: str, value):
@@ -49,7 +52,7 @@ def _other(key: str, value):
 def test_each_scene_key_changes_its_own_stage_and_no_earlier_one(key):
     stage = stage_of(key)
     assert stage in ORDER, f"{key} feeds no stage: add it to pipeline.STAGE_OF"
-    base = default_scene()
+    base = default_scene().with_values(**BASE.get(key, {}))
     changed = base.with_values(**{key: _other(key, base.get(key))})
     a, b = stage_params(base), stage_params(changed)
     assert a[stage] != b[stage], f"{key} is not part of the {stage} stage's parameters"

@@ -39,8 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .frame import facet_frame
-from .network import EdgeFacets, Network
+from .network import EdgeFacets, FacetPolygons, Network, facet_frame
 from .packing import Packing
 
 EDGES = ("bottom", "top", "left", "right")
@@ -61,6 +60,8 @@ class BoundaryInterfaces:
     A: np.ndarray  # (nb,) float64, in: chord the edge cuts from the influence circle
     h: np.ndarray  # (nb,) float64, in: distance from the disc's surface to the edge
     s: np.ndarray  # (nb,) float64, in: offset of c along t from the foot of x_i (chords: 0)
+    #: 3D power: the facets' polygons on the faces (None: chords, whose facet is a circle)
+    polygons: FacetPolygons | None = None
 
     @property
     def m(self) -> int:
@@ -180,7 +181,9 @@ def _boundary3d(packing: Packing, network: Network, faces: tuple[str, ...]) -> B
         )
         n = FACE_NORMALS[edge]
         d = np.einsum("ij,ij->i", c - x[disc], n)
+        polygons = None if f.polygons is None else _pick(f.polygons, sel)
     else:
+        polygons = None
         R = network.beta * r
         parts = []
         for k in want:
@@ -205,7 +208,22 @@ def _boundary3d(packing: Packing, network: Network, faces: tuple[str, ...]) -> B
         A=A,
         h=d - r[disc],
         s=np.column_stack([np.einsum("ij,ij->i", off, t1), np.einsum("ij,ij->i", off, t2)]),
+        polygons=polygons,
     )
+
+
+def _pick(p: FacetPolygons, sel: np.ndarray) -> FacetPolygons:
+    """The polygons ``sel`` of ``p``, in that order."""
+    cnt = np.diff(p.offsets)[sel]
+    start = p.offsets[sel]
+    idx = np.repeat(start - np.concatenate([[0], np.cumsum(cnt)[:-1]]), cnt) + np.arange(cnt.sum())
+    return FacetPolygons(np.concatenate([[0], np.cumsum(cnt)]).astype(np.int64), p.vertices[idx])
+
+
+def _joined(a: FacetPolygons, b: FacetPolygons, order: np.ndarray) -> FacetPolygons:
+    """The polygons of a then b, taken in ``order``."""
+    off = np.concatenate([a.offsets, a.offsets[-1] + b.offsets[1:]])
+    return _pick(FacetPolygons(off, np.vstack([a.vertices, b.vertices])), order)
 
 
 def with_boundary(
@@ -249,5 +267,10 @@ def with_boundary(
         s=(np.concatenate if packing.dim == 2 else np.vstack)([network.s, bnd.s])[order],
         geometry=network.geometry,
         edges=network.edges,
+        polygons=(
+            _joined(network.polygons, bnd.polygons, order)
+            if network.polygons is not None and bnd.polygons is not None
+            else None
+        ),
     )
     return ext, net

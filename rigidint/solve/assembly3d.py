@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.sparse import csr_matrix
 
-from ..model.frame import facet_frame
+from ..model.network import facet_frame
 
 #: DOFs per sphere in 3D (u_x, u_y, u_z, w_x, w_y, w_z) and rows of B per facet (n, t1, t2)
 DOF_3D = 6

@@ -195,7 +195,7 @@ class ForcePass:
 
 
 def _geometry3d(spec: Specimen) -> Geometry3D:
-    from ..model.frame import facet_frame
+    from ..model.network import facet_frame
 
     net, nid = spec.network, spec.network_id
     n, c, x = net.n[nid], net.c[nid], spec.packing.x

@@ -17,7 +17,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from ..model.frame import facet_frame
+from ..model.network import facet_frame
 from ..model.specimen import Specimen
 
 RANK_TOL = 1e-10
