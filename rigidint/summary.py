@@ -60,7 +60,8 @@ def summary(sim: Run, interrupted: bool = False) -> dict[str, Any]:
         },
         "stop_reason": "interrupted" if interrupted else eng.stop_reason,
         "area_fraction": spec.packing.area_fractions(),
-        "specimen": {"width": spec.packing.width, "height": spec.packing.height},
+        "specimen": {"width": spec.packing.width, "height": spec.packing.height}
+        | ({"depth": spec.packing.depth, "dimension": 3} if spec.dim == 3 else {}),
         "engine": eng.solver.name,
         "numerics": eng.numerics(),
         "timings": dict(sim.timings),

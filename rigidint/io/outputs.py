@@ -38,32 +38,35 @@ def _fmt(v: float) -> str:
 
 
 def write_particles(path: Path, spec: Specimen) -> None:
+    """id, the centre (x, y; and z in 3D), r, kept."""
     p = spec.packing
+    three = p.dim == 3
     with open(path, "w", newline="") as fh:
-        fh.write("id,x,y,r,kept\n")
+        fh.write("id,x,y,z,r,kept\n" if three else "id,x,y,r,kept\n")
         for k in range(p.n):
-            fh.write(
-                f"{k},{_fmt(p.x[k, 0])},{_fmt(p.x[k, 1])},{_fmt(p.r[k])},{int(spec.kept[k])}\n"
-            )
+            xyz = ",".join(_fmt(v) for v in p.x[k])
+            fh.write(f"{k},{xyz},{_fmt(p.r[k])},{int(spec.kept[k])}\n")
 
 
 def write_interfaces(path: Path, spec: Specimen) -> None:
+    """One row per interface: its particles, centre and normal (with z in 3D), area (2D: length),
+    gap, stiffnesses and strength."""
     net, nid = spec.network, spec.network_id
+    d = spec.dim
     cols = [
         spec.i,
         spec.j,
-        net.c[nid, 0],
-        net.c[nid, 1],
-        net.n[nid, 0],
-        net.n[nid, 1],
+        *(net.c[nid, k] for k in range(d)),
+        *(net.n[nid, k] for k in range(d)),
         net.A[nid],
         net.h[nid],
         spec.kn,
         spec.kt,
         spec.strength,
     ]
+    head = "cx,cy,cz,nx,ny,nz" if d == 3 else "cx,cy,nx,ny"
     with open(path, "w", newline="") as fh:
-        fh.write("id,i,j,cx,cy,nx,ny,A,h,kn,kt,R\n")
+        fh.write(f"id,i,j,{head},A,h,kn,kt,R\n")
         for e in range(spec.m):
             vals = [str(int(cols[0][e])), str(int(cols[1][e]))] + [_fmt(c[e]) for c in cols[2:]]
             fh.write(f"{e}," + ",".join(vals) + "\n")

@@ -18,6 +18,13 @@ Each file is one unstructured grid of two cell blocks over one point array:
 - ``vtk/states.csv``: ``file,event,before,w,P`` of every written state (w in, P lbf).
 
 ``run.pvd`` lists the files with the event index as ParaView's time (w need not grow: snap-back).
+
+In 3D (docs/model3d.md) the points are the spheres' centres and the corners of every facet's
+polygon (the power facets' own polygons; a chord's circle, radius sqrt(A / pi) about c in the
+plane of its normal, as a regular polygon of ``CIRCLE`` corners, counter-clockwise about n); each
+interface is a ``polygon`` cell (blocks by corner count, ascending; ``id`` names the interface);
+``displacement`` is (u_x, u_y, u_z), ``rotation`` the vector w (3 components); ``Qt`` and
+``slip`` are the shear's magnitude.
 """
 
 from __future__ import annotations
@@ -29,6 +36,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from ..model.network import facet_frame
 from ..model.specimen import Specimen
 from ..solve.events import Event
 from ..solve.kinematics import relative_motion
@@ -39,6 +47,24 @@ PLATEAU, DECLINE, TAIL = 0.9, 0.6, 0.2
 FOLDER = "vtk"
 COLLECTION = "run.pvd"
 STATES = f"{FOLDER}/states.csv"  # file,event,before,w,P of every written state
+#: corners of the polygon that draws a chord's circular facet in 3D
+CIRCLE = 16
+
+
+def facet_polygons(spec: Specimen) -> list[np.ndarray]:
+    """3D: the corners (k, 3) of every interface's facet polygon, interface by interface: the
+    network's polygons where it has them, else the facet circle (radius sqrt(A / pi) about c,
+    counter-clockwise about n) as a regular polygon of CIRCLE corners."""
+    net, nid = spec.network, spec.network_id
+    poly = net.polygons
+    if poly is not None and len(poly.offsets) == net.m + 1:
+        return [poly.vertices[poly.offsets[e] : poly.offsets[e + 1]] for e in nid]
+    t1, t2 = facet_frame(net.n[nid])
+    rho = np.sqrt(net.A[nid] / np.pi)
+    th = 2 * np.pi * np.arange(CIRCLE) / CIRCLE
+    ring = np.cos(th)[None, :, None] * t1[:, None, :] + np.sin(th)[None, :, None] * t2[:, None, :]
+    pts = net.c[nid][:, None, :] + rho[:, None, None] * ring
+    return list(pts)
 
 
 def crack_events(events: Sequence[Event], m: int) -> np.ndarray:
@@ -59,6 +85,9 @@ class VtkWriter:
         self.spec = spec
         self.written: dict[str, float] = {}  # file (relative to folder) -> time
         self.states: dict[str, tuple[int, bool, float, float]] = {}  # file -> (k, before, w, P)
+        if spec.dim == 3:
+            self._init3d()
+            return
         p, net, nid = spec.packing, spec.network, spec.network_id
         c, n, A = net.c[nid], net.n[nid], net.A[nid]
         t = np.column_stack([-n[:, 1], n[:, 0]])
@@ -72,6 +101,22 @@ class VtkWriter:
             ("line", (N + np.arange(2 * m, dtype=np.int64)).reshape(m, 2)),
         ]
 
+    def _init3d(self) -> None:
+        """Points: the centres, then every facet's corners; cells: vertices, polygons."""
+        spec = self.spec
+        polys = facet_polygons(spec)
+        sizes = np.array([len(q) for q in polys], np.int64)
+        start = spec.packing.n + np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        self.points = np.vstack([spec.packing.x, *polys]) if polys else spec.packing.x.copy()
+        #: (V,) the interface of every facet corner
+        self._corner_of = np.repeat(np.arange(spec.m), sizes)
+        self.cells = [("vertex", np.arange(spec.packing.n, dtype=np.int64)[:, None])]
+        self._order = []  # interface ids per polygon block
+        for k in np.unique(sizes):
+            es = np.flatnonzero(sizes == k)
+            self.cells.append(("polygon", start[es][:, None] + np.arange(k)))
+            self._order.append(es)
+
     def write(self, state, events: Sequence[Event], before: bool = False) -> Path:
         """One state (an engine State) as a .vtu: ``vtk/state_KKKKK.vtu`` after event K's cracks
         (K = 0: the intact specimen at the first event's w), ``vtk/state_KKKKK_before.vtu``
@@ -79,6 +124,8 @@ class VtkWriter:
         import meshio
 
         spec, N, m = self.spec, self.spec.packing.n, self.spec.m
+        if spec.dim == 3:
+            return self._write3d(state, events, before)
         k = int(state.event)
         u = np.asarray(state.u, np.float64)
         opening, slip = relative_motion(spec, u)
@@ -115,6 +162,11 @@ class VtkWriter:
             point_data={"r": r, "displacement": disp, "rotation": rot},
             cell_data=cell_data,
         )
+        return self._save(mesh, state, k, before)
+
+    def _save(self, mesh, state, k: int, before: bool) -> Path:
+        import meshio
+
         name = f"{FOLDER}/state_{k:05d}{'_before' if before else ''}.vtu"
         path = self.folder / name
         # binary, uncompressed: zlib took 0.9 s of a 1 s write (floats do not compress)
@@ -122,6 +174,52 @@ class VtkWriter:
         self.states[name] = (k, before, float(state.w), float(state.P))
         self.written[name] = k - 0.5 if before else float(k)
         return path
+
+    def _write3d(self, state, events: Sequence[Event], before: bool) -> Path:
+        import meshio
+
+        spec, N, m = self.spec, self.spec.packing.n, self.spec.m
+        k = int(state.event)
+        u = np.asarray(state.u, np.float64)
+        V = len(self.points)
+        disp = np.zeros((V, 3))
+        disp[:N] = u[:, :3]
+        corners = self.points[N:]
+        e = self._corner_of
+        for p in (spec.i[e], spec.j[e]):  # the mean of the two spheres' rigid motions
+            disp[N:] += 0.5 * (u[p, :3] + np.cross(u[p, 3:], corners - spec.packing.x[p]))
+        r = np.zeros(V)
+        r[:N] = spec.packing.r
+        rot = np.zeros((V, 3))
+        rot[:N] = u[:, 3:]
+        upto = k - 1 if before else k
+        first = crack_events([ev for ev in events if ev.index <= upto], m)
+        nan = np.full(N, np.nan)
+        none = np.full(N, -1)
+
+        def split(particles, interfaces, dtype=np.float64) -> list[np.ndarray]:
+            vals = np.asarray(interfaces, dtype)
+            return [np.asarray(particles, dtype)] + [vals[es] for es in self._order]
+
+        cell_data = {
+            "kind": split(np.zeros(N), np.ones(m), np.int32),
+            "id": split(np.arange(N), np.arange(m), np.int32),
+            "active": split(state.active, ~state.gone, np.int32),
+            "Qn": split(nan, state.Qn),
+            "Qt": split(nan, state.Qt),
+            "ratio": split(nan, state.ratio),
+            "cracked": split(none, state.cracked, np.int32),
+            "crack_event": split(none, first, np.int32),
+            "opening": split(nan, state.opening),
+            "slip": split(nan, state.slip),
+        }
+        mesh = meshio.Mesh(
+            self.points,
+            self.cells,
+            point_data={"r": r, "displacement": disp, "rotation": rot},
+            cell_data=cell_data,
+        )
+        return self._save(mesh, state, k, before)
 
     def _end_motion(self, u: np.ndarray) -> np.ndarray:
         """(2m, 2) in: at each facet end, the mean of its two particles' rigid motions."""
