@@ -134,7 +134,9 @@ class View3D:
         self._aspect: float | None = None
         self._keys: dict[str, object] = {}
         self._frame: Frame | None = None
-        self.picks: Drawn = NOTHING
+        #: what a click can meet: (specimen, spheres, facet id arrays) of the last update, made
+        #: into a Drawn on a click only (``picks``)
+        self._pickable_args: tuple | None = None
         # the spheres' light: an even ambient one, and a directional one from above, in front
         # and to the right (three.js: it shines from its position to the origin)
         sc.add_light_ambient("/light3d/ambient", intensity=1.6)
@@ -272,7 +274,7 @@ class View3D:
             self._set("now", self.now, spec, now, grow=NOW_GROW, lift=self._lift(spec))
             drawn_facets.append(now)
             self._update_selection(frame, selection)
-        self.picks = self._pickable(spec, spheres if want["cells"] else spheres[:0], drawn_facets)
+        self._pickable_args = (spec, spheres if want["cells"] else spheres[:0], drawn_facets)
         self._frame = frame
         self.drawn.update(
             event=frame.shown,
@@ -349,6 +351,12 @@ class View3D:
             h = self._mesh(f"/3d/cells/{cls}", COLORS[cls], visible=True)
             h.vertices, h.faces = v, f
             self.cells.append(h)
+
+    @property
+    def picks(self) -> Drawn:
+        """What the last update drew that a click can meet."""
+        args = self._pickable_args
+        return NOTHING if args is None else self._pickable(*args)
 
     def _pickable(self, spec, spheres: np.ndarray, facets: list[np.ndarray]) -> Drawn:
         ids = np.unique(np.concatenate(facets)) if facets else np.zeros(0, np.int64)
