@@ -15,7 +15,7 @@ from functools import lru_cache
 import numpy as np
 
 from rigidint.model.cells import force_levels
-from rigidint.model.specimen import Specimen
+from rigidint.model.specimen import LOAD, NEG_LOAD, Specimen
 from rigidint.solve.engine import State
 
 from .layers import Cells, Lines
@@ -233,11 +233,40 @@ def box_edges(W: float, H: float, D: float) -> np.ndarray:
     return np.stack([np.stack([c[a], c[b]]) for a, b in keep])
 
 
-def face_edges(W: float, H: float, D: float, y: float) -> np.ndarray:
-    """(4, 2, 3): the outline of the face at height y (the bottom: 0, the top: H)."""
-    del H
-    q = np.array([[0, y, 0], [W, y, 0], [W, y, D], [0, y, D]], float)
+#: the prism's faces by name (rigidint.model.boundary.FACES): (axis, at the far side)
+FACE_AXES = {
+    "bottom": (1, False),
+    "top": (1, True),
+    "left": (0, False),
+    "right": (0, True),
+    "front": (2, False),
+    "back": (2, True),
+}
+
+
+def face_edges(W: float, H: float, D: float, face: str) -> np.ndarray:
+    """(4, 2, 3): the outline of a face of the prism (FACE_AXES' names)."""
+    axis, far = FACE_AXES[face]
+    size = np.array([W, H, D], float)
+    a, b = [k for k in range(3) if k != axis]
+    q = np.zeros((4, 3))
+    q[:, axis] = size[axis] if far else 0.0
+    q[:, a] = np.array([0, 1, 1, 0]) * size[a]
+    q[:, b] = np.array([0, 0, 1, 1]) * size[b]
     return np.stack([q, np.roll(q, -1, axis=0)], axis=1)
+
+
+def support_faces(spec: Specimen) -> dict[str, np.ndarray]:
+    """(n, 2, 3) outlines of the faces that supports hold ("support") and that move with w
+    ("load"); supports on boxes are not drawn."""
+    W, H, D = prism(spec)
+    out: dict[str, list[np.ndarray]] = {"support": [], "load": []}
+    for sup in spec.supports:
+        if not isinstance(sup.region, str) or sup.region not in FACE_AXES:
+            continue
+        moved = any(c in (LOAD, NEG_LOAD) for c in (sup.ux, sup.uy, sup.uz, sup.rotation))
+        out["load" if moved else "support"].append(face_edges(W, H, D, sup.region))
+    return {k: np.concatenate(v) if v else np.zeros((0, 2, 3)) for k, v in out.items()}
 
 
 def notch_quad(spec: Specimen) -> np.ndarray:

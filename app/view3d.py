@@ -28,7 +28,6 @@ from .meshes3d import (
     behind,
     box_edges,
     cell_polygons,
-    face_edges,
     facet_mesh,
     facet_polygons,
     fan,
@@ -37,6 +36,7 @@ from .meshes3d import (
     polygon_normals,
     prism,
     section_z,
+    support_faces,
     unit_sphere,
 )
 from .pick3d import NOTHING, Drawn, pick_ray
@@ -422,21 +422,18 @@ class View3D:
                 thickness=FRAME_PX,
                 thickness_units="screen",
             ),
-            sc.add_line_segments(
-                "/3d/frame/support",
-                face_edges(W, H, D, 0.0),
-                COLORS["support"],
-                thickness=FACE_PX,
-                thickness_units="screen",
-            ),
-            sc.add_line_segments(
-                "/3d/frame/load",
-                face_edges(W, H, D, H),
-                COLORS["load"],
-                thickness=FACE_PX,
-                thickness_units="screen",
-            ),
         ]
+        for name, seg in support_faces(spec).items():
+            if len(seg):
+                self.frame_nodes.append(
+                    sc.add_line_segments(
+                        f"/3d/frame/{name}",
+                        seg,
+                        COLORS[name],
+                        thickness=FACE_PX,
+                        thickness_units="screen",
+                    )
+                )
         quad = notch_quad(spec)
         if len(quad):
             self.frame_nodes.append(

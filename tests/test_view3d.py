@@ -272,3 +272,31 @@ def test_the_viewer_draws_the_state_at_the_shown_event(viewer3d):
     v.select(Pick("interface", q))
     assert s.wait_idle(20)
     assert f"**Facet {q}**" in v.panel.selection.content
+
+
+def test_the_frame_outlines_the_held_and_the_loaded_faces():
+    from rigidint_app.meshes3d import face_edges, support_faces
+
+    from rigidint.model.specimen import FIXED, LOAD, NEG_LOAD, Support
+
+    W, H, D = 4.0, 5.0, 3.0
+    f = support_faces(SPEC)  # (the tension supports: bottom held, top moved by w)
+    assert np.array_equal(f["support"], face_edges(W, H, D, "bottom"))
+    assert np.array_equal(f["load"], face_edges(W, H, D, "top"))
+    assert (f["support"][..., 1] == 0).all() and (f["load"][..., 1] == H).all()
+    front = face_edges(W, H, D, "front")
+    assert (front[..., 2] == 0).all() and {tuple(p) for p in front[:, 0]} == {
+        (0.0, 0.0, 0.0),
+        (W, 0.0, 0.0),
+        (W, H, 0.0),
+        (0.0, H, 0.0),
+    }
+    platens = (
+        Support("bottom", ux=FIXED, uy=FIXED, uz=FIXED),
+        Support("top", uy=NEG_LOAD),
+        Support("back", uz=LOAD),
+        Support((0.0, 0.0, 1.0, 1.0), uy=FIXED),  # (a box: not a face, not drawn)
+    )
+    f = support_faces(dataclasses.replace(SPEC, supports=platens))
+    assert len(f["support"]) == 4 and len(f["load"]) == 8
+    assert np.array_equal(f["load"][4:], face_edges(W, H, D, "back"))
