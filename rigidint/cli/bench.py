@@ -14,6 +14,8 @@ EPILOG = """sizes (--sizes, a comma list):
   3k-lowcoord  2,900 relaxed random points, polydisperse discs grown to near contact,
                beta 1.3: few interfaces per disc, mechanisms pinned from the start
   100k         about 100,000 discs, the first 60 events (only with --big)
+  3d-3k, 3d-10k  notched cubes of about 3,000 / 10,000 Fuller-graded spheres (d 0.3-0.9 in,
+               docs/model3d.md), the first 400 / 150 events (on request: not in the default)
 
 rows of the table (bench.md, bench.json), per size:
   reference           a fresh sparse factorization and solve per state (the oracle)
@@ -49,7 +51,7 @@ def add_parser(sub) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from ..errors import RigidintError
-    from ..studies.bench import BIG, BUILT, SIZES, run_benchmark
+    from ..studies.bench import BIG, BUILT, SIZES, SIZES_3D, run_benchmark
 
     try:  # bench.png (was a ModuleNotFoundError traceback after the whole benchmark)
         import matplotlib  # noqa: F401
@@ -57,7 +59,7 @@ def main(args: argparse.Namespace) -> int:
         raise RigidintError(
             "bench: needs matplotlib; install the extra: pip install 'rigidint[report]'"
         ) from None
-    known = ["paper"] + [s[0] for s in SIZES + BUILT + BIG]
+    known = ["paper"] + [s[0] for s in SIZES + BUILT + BIG + SIZES_3D]
     wanted = [w.strip() for w in args.sizes.split(",")]
     bad = [w for w in wanted if w not in known]
     if bad or not wanted:  # was ignored: an empty table and a matplotlib warning

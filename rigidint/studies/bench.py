@@ -35,6 +35,10 @@ DENSITY = 4.88
 # (label, target particles, exact events, reference events)
 SIZES = [("3k", 3000, 1000, 60), ("10k", 10000, 400, 25), ("30k", 30000, 150, 8)]
 BIG = [("100k", 100000, 60, 3)]
+#: 3D (docs/model3d.md): spheres per in^3 of the generated prisms (Fuller d 0.3-0.9 in, q 0.5,
+#: filled: ~0.58 by volume); (label, target spheres, exact events, reference events)
+DENSITY_3D = 10.7
+SIZES_3D = [("3d-3k", 3000, 400, 20), ("3d-10k", 10000, 150, 6)]
 
 
 def generated_scene(n: int):
@@ -53,6 +57,20 @@ def generated_scene(n: int):
     )
 
 
+def generated_scene3d(n: int):
+    """A notched cube of about ``n`` Fuller-graded spheres in tension (the prism3d scene's
+    spheres and law), the notch a quarter of the width deep through the depth."""
+    side = float((n / DENSITY_3D) ** (1 / 3))
+    return load_scene("prism3d").with_values(
+        **{
+            "specimen.width": side,
+            "specimen.height": side,
+            "specimen.depth": side,
+            "notch.depth": side / 4,
+        }
+    )
+
+
 #: bytes of other memory read before each "cold" solve (more than any factor here: the factor
 #: is then read from memory, as in a run, where the rest of each event's work comes between)
 COLD_BYTES = 64 << 20
@@ -65,11 +83,10 @@ def solve_time(eng: Engine, repeat: int = 9, cold: bool = False) -> float:
     them. Warm: back to back (the factor stays in the caches); ``cold``: each after reading
     COLD_BYTES of other memory."""
     from ..solve import ordering
-    from ..solve.assembly import row_stiffness
     from ..solve.ldlt import LDLFactor
     from ..solve.linalg import pinned_solve
 
-    k = row_stiffness(eng.spec, eng.cracked, eng.gone)
+    k = eng.crack.k.copy()  # the current row stiffness (any law, any dimension)
     free = eng.crack.free()
     factors = [fast_factorize, LDLFactor]
     if ordering.HAVE_CHOLMOD:
@@ -155,7 +172,7 @@ def bench_size(label, scene, n_exact, n_ref, repeat) -> dict[str, Any]:
     out: dict[str, Any] = {
         "size": label,
         "particles": spec.n_kept,
-        "dof": 3 * spec.n_kept,
+        "dof": spec.dof * spec.n_kept,
         "interfaces": spec.m,
         "build_s": t_build,
         "modes": [],
@@ -330,6 +347,9 @@ def run_benchmark(
     for label, n, n_exact, n_ref in sizes:
         if label in wanted:
             done(bench_size(label, scene_of(generated_scene(n)), n_exact, n_ref, repeat))
+    for label, n, n_exact, n_ref in SIZES_3D:
+        if label in wanted:
+            done(bench_size(label, scene_of(generated_scene3d(n)), n_exact, n_ref, repeat))
         if label == "3k":
             for blabel, builder, b_exact, b_ref in BUILT:
                 if blabel in wanted:
