@@ -24,13 +24,14 @@ repeatedly, every sphere that is not held (removing one can unhold a neighbour).
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import RigidintError
 from .gradation import PAPER1987_CLASSES, Gradation
-from .packing import BALANCE, FULL_SHORTFALL, N_BINS, Packing, interruptible
+from .packing import BALANCE, FULL_SHORTFALL, N_BINS, Packing, interruptible, size_classes
 
 #: the fewest interfaces (crossing neighbours plus crossed faces) that hold a sphere in 3D:
 #: three contacts fix a sphere's translation only with a fourth against the plane they span
@@ -95,10 +96,11 @@ def pack_spheres(
     if not (0 < g_lo <= g_hi < 0.5):
         raise RigidintError(f"particles.gap: need 0 < gap[0] <= gap[1] < 0.5, got {list(gap)}")
     for name, v in (("width", width), ("height", height), ("depth", depth)):
-        if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+        if not (isinstance(v, numbers.Real) and math.isfinite(v) and v > 0):
             raise RigidintError(f"specimen.{name}: must be a number > 0, got {v}")
     if beta is not None and not (math.isfinite(beta) and beta > 1):
         raise RigidintError(f"interfaces.beta: must be > 1, got {beta}")
+    width, height, depth = float(width), float(height), float(depth)
     rng = np.random.default_rng(seed)
     volume = width * height * depth
     radii = sphere_radii(gradation, rng, volume)
@@ -153,7 +155,6 @@ def place_spheres(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(x (n, 3), r (n,)) of the spheres of ``radii`` that the front places, in placement order."""
     from . import front3d  # numba: loaded with the first packing
-    from .packing import size_classes
 
     idx = size_classes(radii)
     order = np.argsort(idx, kind="stable")
