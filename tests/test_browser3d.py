@@ -128,7 +128,7 @@ def test_step_pick_section_and_cracks_only(browser, server3d):
     assert s.wait_idle(20)
     tb.wait_for(lambda: v.caught_up, 20, "the newest frame sent")
     f = s.last_frame
-    sim = s3.FakeSimulation(f.scene)
+    sim = type(s.simulation)(f.scene)  # (an independent one of the same kind)
     for _ in range(40):
         sim.step()
     state = sim.state(40)
