@@ -34,7 +34,9 @@ from .page import SOFTWARE_DPR
 from .session import INERT, MAX_SPEED, Frame, Session, inert
 from .units import UNITS, Units
 from .view import LAYERS
+from .view3d import LAYERS as LAYERS3D
 from .words import explain, scene_words, status_html
+from .words3d import EXPLAIN3D, legend3d_html
 
 #: the screenshot's side (px). The page is asked for SHOT_PX / SOFTWARE_DPR: viser draws it at
 #: the page's pixel ratio (a software renderer's 0.75 would give SHOT_PX of it scaled up) and
@@ -53,6 +55,7 @@ class Host(Protocol):
     is_presenter: bool
     #: the classroom address (a QR code of it shows in the presenter's panel); None: not given
     class_url: str | None
+    dimension: int  # 2 or 3: the scene's (3: the 3D view, with its section plane)
 
     def allowed(self, e: viser.GuiEvent | None) -> bool: ...
     def on_ack(self, k: int, frame_s: float = 0.0) -> None: ...
@@ -64,6 +67,7 @@ class Host(Protocol):
     def reset_view(self) -> None: ...
     def set_layers(self, shown: dict[str, bool]) -> None: ...
     def set_scale(self, scale: float) -> None: ...
+    def set_section(self, cut: float) -> None: ...
 
 
 PLOT_EVERY_S = 0.1  # s between plot updates while running
@@ -333,28 +337,45 @@ class Panel:
                 initial_value=False,
                 hint="the P-w plot beside the specimen, large text (or ?present=1)",
             )
+            three = viewer.dimension == 3
             self.cracks_only = gui.add_checkbox(
-                "Cracks only", initial_value=False, hint="only the cracks, drawn wide"
+                "Cracks only",
+                initial_value=False,
+                hint="only the cracked facets" if three else "only the cracks, drawn wide",
             )
-            #: one checkbox per layer of the view (rigidint_app.view.LAYERS)
+            #: one checkbox per layer of the view (rigidint_app.view.LAYERS, view3d's in 3D)
             self.layers = {
-                key: gui.add_checkbox(label, initial_value=True) for key, label in LAYERS.items()
+                key: gui.add_checkbox(label, initial_value=True)
+                for key, label in (LAYERS3D if three else LAYERS).items()
             }
             #: this browser's drawing only: nothing is solved again
             self.scale_value = 0.0
-            self.scale = gui.add_slider(
-                "Displacement scale (x)",
-                min=0.0,
-                max=SCALE_MAX,
-                step=SCALE_STEP,
-                initial_value=0.0,
-                hint="the particles drawn moved by this many times their displacement and "
-                "turned by this many times their rotation; 0 = undeformed",
-            )
+            self.scale: viser.GuiSliderHandle | None = None
+            if not three:
+                self.scale = gui.add_slider(
+                    "Displacement scale (x)",
+                    min=0.0,
+                    max=SCALE_MAX,
+                    step=SCALE_STEP,
+                    initial_value=0.0,
+                    hint="the particles drawn moved by this many times their displacement and "
+                    "turned by this many times their rotation; 0 = undeformed",
+                )
+            #: 3D: the section plane (the fraction of the depth cut away, in front)
+            self.section: viser.GuiSliderHandle | None = None
+            if three:
+                self.section = gui.add_slider(
+                    "Section (% of the depth cut away)",
+                    min=0,
+                    max=95,
+                    step=1,
+                    initial_value=0,
+                    hint="hides the spheres and facets in front of the plane, to look inside",
+                )
         with gui.add_folder("What am I seeing?", expand_by_default=False):
-            self.explain = gui.add_markdown(explain(0.0))
+            self.explain = gui.add_markdown(EXPLAIN3D if three else explain(0.0))
         with gui.add_folder("Legend"):
-            self.legend = gui.add_html(legend_html(0.0))
+            self.legend = gui.add_html(legend3d_html() if three else legend_html(0.0))
         with gui.add_folder("Export", expand_by_default=False):
             self.csv = gui.add_button("Curve (CSV)", icon=viser.Icon.DOWNLOAD)
             self.svg = gui.add_button("Picture (SVG)", icon=viser.Icon.DOWNLOAD)
@@ -365,6 +386,8 @@ class Panel:
                 icon=viser.Icon.MOVIE,
                 hint="every event beside the P-w curve, drawn on the server (MP4 with ffmpeg)",
             )
+        if three:  # (the SVG picture and the movie draw a 2D specimen)
+            self.svg.visible = self.movie.visible = False
         self.lock: viser.GuiCheckboxHandle | None = None
         self.qr: viser.GuiHtmlHandle | None = None
         if viewer.shared:
@@ -512,17 +535,33 @@ class Panel:
         for h in (*self.layers.values(), self.cracks_only):
             self._on_update(h)(on_layers)
 
-        @self._on_update(self.scale)
-        def _(e: viser.GuiEvent) -> None:
-            raw = received(self.scale, e)  # (any browser's own drawing: students' too)
-            if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not math.isfinite(raw):
-                return self._refuse(e, self.scale, self.scale_value, f"{raw!r} is not a number")
-            val = self.scale_value = min(SCALE_MAX, max(0.0, float(raw)))
-            if val != raw:
-                show_value(self.scale, val)
-            self.explain.content = explain(val)
-            self.legend.content = legend_html(val)
-            v.set_scale(val)
+        if self.scale is not None:
+            scale = self.scale
+
+            @self._on_update(scale)
+            def _(e: viser.GuiEvent) -> None:
+                raw = received(scale, e)  # (any browser's own drawing: students' too)
+                if (
+                    isinstance(raw, bool)
+                    or not isinstance(raw, (int, float))
+                    or not math.isfinite(raw)
+                ):
+                    return self._refuse(e, scale, self.scale_value, f"{raw!r} is not a number")
+                val = self.scale_value = min(SCALE_MAX, max(0.0, float(raw)))
+                if val != raw:
+                    show_value(scale, val)
+                self.explain.content = explain(val)
+                self.legend.content = legend_html(val)
+                v.set_scale(val)
+
+        if self.section is not None:
+            section = self.section
+
+            @self._on_update(section)
+            def _(e: viser.GuiEvent) -> None:  # (this viewer's display: a student's too)
+                raw = received(section, e)
+                if isinstance(raw, (int, float)) and math.isfinite(raw):
+                    v.set_section(min(95.0, max(0.0, float(raw))) / 100.0)
 
         @self._on_update(self.speed)
         def _(e: viser.GuiEvent) -> None:
