@@ -1,6 +1,7 @@
-"""The cholmod engine's fill-reducing ordering (solve/ordering.py): METIS' nested dissection
-(pymetis, installed with the package) where CHOLMOD's is not, so the default install has the
-fastest exact engine. Either ordering gives the reference engine's events."""
+"""The cholmod engine's fill-reducing ordering (solve/ordering.py): the least fill of minimum
+degree (SciPy), METIS' nested dissection (pymetis) and CHOLMOD's where it is installed, so the
+default install has the fastest exact engine. Every ordering gives the reference engine's
+events."""
 
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ from rigidint.solve.engine import Engine
 from rigidint.solve.events import StopRules
 from rigidint.solve.ldlt import LDLFactor, block_order
 
-METHODS = ["metis"] + (["cholmod"] if ordering.HAVE_CHOLMOD else [])
+METHODS = ["best", "mmd", "metis"] + (["cholmod"] if ordering.HAVE_CHOLMOD else [])
 
 
 def _fuller():
@@ -75,4 +76,91 @@ def test_the_environment_chooses_and_a_bad_choice_is_one_line(monkeypatch):
     with pytest.raises(RigidintError, match="RIGIDINT_ORDERING: 'amd' unknown"):
         ordering.preferred()
     monkeypatch.delenv("RIGIDINT_ORDERING")
-    assert ordering.preferred() == ("cholmod" if ordering.HAVE_CHOLMOD else "metis")
+    assert ordering.preferred() == "best"
+
+
+def _pip_only(monkeypatch) -> None:
+    """As if scikit-sparse were not installed (the default install)."""
+    from rigidint.solve import ldlt
+
+    monkeypatch.setattr(ordering, "HAVE_CHOLMOD", False)
+    monkeypatch.setattr(ldlt, "HAVE_CHOLMOD", False)
+
+
+def _block_graph(spec):
+    B = kinematic_matrix(spec)
+    k = row_stiffness(spec, np.zeros(spec.m, bool), np.zeros(spec.m, bool))
+    free = np.flatnonzero(
+        spec.free_mask(spec.kept, np.isin(np.arange(spec.packing.n), spec.anchor))
+    )
+    A = (B[:, free].T @ diags(k) @ B[:, free]).tocoo()
+    blocks = free // 3
+    n = blocks.max() + 1
+    from scipy.sparse import coo_matrix
+
+    g = coo_matrix((np.ones(len(A.row)), (blocks[A.row], blocks[A.col])), shape=(n, n))
+    return ordering._pattern(g)
+
+
+def test_best_is_the_least_fill_of_its_candidates_and_postorder_keeps_the_fill(monkeypatch):
+    _pip_only(monkeypatch)
+    g = _block_graph(_fuller())
+    n = g.shape[0]
+    assert ordering.candidates("best") == ("mmd", "metis")
+    fills = {
+        src: min(ordering.fill(g, P) for P in ordering._orderings(g, src))
+        for src in ordering.candidates("best")
+    }
+    P = ordering.fill_reducing(g, "best")
+    assert sorted(P) == list(range(n))
+    assert ordering.fill(g, P) == min(fills.values())
+    # the symbolic count is the factor's: an LDL^T on that ordering has exactly those entries
+    A = g.copy()
+    A.data[:] = -1.0
+    A.setdiag(0.0)
+    A = A + diags(1.0 - np.asarray(A.sum(axis=1)).ravel())
+    assert LDLFactor(A, order=P).nnz == ordering.fill(g, P)
+    # a postorder is the same elimination: the same fill, every subtree contiguous
+    Q = ordering.metis(g)
+    post = ordering.postorder(g, Q)
+    assert sorted(post) == list(range(n)) and ordering.fill(g, post) == ordering.fill(g, Q)
+    parent, _ = ordering._tree(g, post)
+    assert np.all((parent == -1) | (parent > np.arange(n)))
+    size = np.ones(n, np.int64)
+    low = np.arange(n)  # the lowest column of each subtree
+    for j in range(n):  # children come before parents: accumulate upward
+        if parent[j] >= 0:
+            size[parent[j]] += size[j]
+            low[parent[j]] = min(low[parent[j]], low[j])
+    # size[j] distinct columns, all <= j, the lowest j - size + 1: exactly the run up to j
+    assert np.array_equal(low, np.arange(n) - size + 1)
+
+
+def test_minimum_degree_is_far_below_no_ordering_and_near_nested_dissection():
+    g = _block_graph(_fuller())
+    none = ordering.fill(g, np.arange(g.shape[0]))
+    mmd = ordering.fill(g, ordering.mmd(g))
+    nd = ordering.fill(g, ordering.metis(g))
+    assert mmd < 0.5 * none and nd < 0.5 * none
+    assert 0.8 < mmd / nd < 1.25
+
+
+def test_pip_only_the_default_engine_is_the_cholmod_engine_and_equals_the_reference(monkeypatch):
+    from scipy.sparse import random as sparse_random
+
+    from rigidint.solve import cholmod
+    from rigidint.solve.lowrank import LowRankSolver
+    from rigidint.solve.solvers import make_solver
+
+    _pip_only(monkeypatch)
+    assert cholmod.AVAILABLE
+    for dof, kind in ((3003, cholmod.CholmodSolver), (2997, LowRankSolver)):
+        B = sparse_random(40, dof, density=0.01, random_state=0, format="csr")
+        assert type(make_solver("auto", B, np.zeros(dof))) is kind
+    spec = _fuller()
+    stop = StopRules(max_events=100)
+    ref = list(Engine(spec, stop, "reference").run())
+    fast = list(Engine(spec, stop, "cholmod").run())
+    assert [e.cracked for e in ref] == [e.cracked for e in fast]
+    for a, b in zip(ref, fast, strict=True):
+        assert b.P_peak == pytest.approx(a.P_peak, rel=1e-9)

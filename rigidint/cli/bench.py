@@ -13,7 +13,11 @@ EPILOG = """sizes (--sizes, a comma list):
                discs, notched; the first 1000 / 400 / 150 events
   3k-lowcoord  2,900 relaxed random points, polydisperse discs grown to near contact,
                beta 1.3: few interfaces per disc, mechanisms pinned from the start
-  100k         about 100,000 discs, the first 60 events (only with --big)
+  100k         about 100,000 discs, the first 60 events
+
+--big: also the large runs, each to 6 w_peak with the default engine, every event exact
+(Fuller 0.2-0.8 in, 36 / 64 / 116 in square, a quarter notched: about 10k, 30k and 10^5
+discs; the last is scene fuller_100k): events/s, setup and total CPU time, peak memory
 
 rows of the table (bench.md, bench.json), per size:
   reference           a fresh sparse factorization and solve per state (the oracle)
@@ -35,7 +39,7 @@ def add_parser(sub) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--out", default="bench", help="output folder (default: bench)")
-    p.add_argument("--big", action="store_true", help="also 100k particles (see below)")
+    p.add_argument("--big", action="store_true", help="also the large runs to 6 w_peak (see below)")
     p.add_argument(
         "--sizes", default="paper,3k,3k-lowcoord,10k,30k", help="comma list of sizes (see below)"
     )

@@ -34,6 +34,7 @@ from scipy.sparse import csr_matrix
 from .ldlt import LDLFactor
 from .linalg import full_field, pinned_solve
 from .mechanisms import DENOM_TOL
+from .rowops import all_finite, changed_rows
 from .solver import SolverBase
 
 #: always: the ordering is METIS' (pymetis, a dependency) where CHOLMOD's is not installed
@@ -150,10 +151,8 @@ class CholmodSolver(SolverBase):
         if free is not self._seen and not np.array_equal(free, self.free):
             if not self._hold(F, free, corr):
                 return self.factorize(k, free)
-        rows = np.unique(rows)
-        rows = rows[k[rows] != self.k[rows]]
-        for row in rows:
-            if not self._change(F, int(row), float(k[row] - self.k[row]), corr):
+        for row in changed_rows(np.asarray(rows, np.int64), k, self.k).tolist():
+            if not self._change(F, row, float(k[row] - self.k[row]), corr):
                 return self.factorize(k, free)
             self.k[row] = k[row]
         if corr:
@@ -161,7 +160,7 @@ class CholmodSolver(SolverBase):
             val = np.concatenate([c[1] for c in corr])
             dx, _ = F.sparse_solve(idx, val)
             self.x += dx
-        if not np.all(np.isfinite(self.x)):
+        if not all_finite(self.x):
             return self.factorize(k, free)
         self._seen = free  # the engine hands the same array until its free set changes
         return self._field()

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.specimen import Specimen
+from .rowops import set_rows
 
 
 @dataclass(frozen=True)
@@ -84,21 +85,16 @@ class CrackState:
 
     def set_rows(self, rows: np.ndarray, values: np.ndarray) -> np.ndarray:
         """k[rows] = values; returns the rows that really changed (logged, told the solver)."""
-        k = self.k
-        diff = k[rows] != values
-        if np.count_nonzero(diff) < len(diff):
-            rows, values = rows[diff], values[diff]
+        # k, 1/k and the changed interfaces' masks in one compiled call (rowops.py)
+        rows, values = set_rows(
+            self.k, self.inv_k, self.no_normal, self.no_rows, self.gone,
+            np.asarray(rows, np.int64), np.asarray(values, np.float64), self.rows,
+        )  # fmt: skip
         if not len(rows):
             return rows
-        k[rows] = values
-        self.inv_k[rows] = np.divide(1.0, values, out=np.zeros(len(values)), where=values > 0)
         entry = self.log[-1]
         entry.rows.append(rows)
-        entry.values.append(values)  # fresh arrays from the law: kept as they are
-        es = rows // self.rows  # (repeats are harmless below)
-        kr = k.reshape(-1, self.rows)[es]  # (c, rows) the changed interfaces' rows
-        self.no_normal[es] = kr[:, 0] == 0
-        self.no_rows[es] = self.gone[es] | ~np.logical_or.reduce(kr != 0, axis=1)
+        entry.values.append(values)
         self._tell(rows)
         return rows
 

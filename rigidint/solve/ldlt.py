@@ -1,7 +1,7 @@
 """A sparse LDL^T factor held in numpy arrays, with compiled solves and rank-one modifications.
 
 The cholmod engine's per-event work (cholmod.py): with a fill-reducing ordering P (ordering.py:
-CHOLMOD's where scikit-sparse is installed, else METIS' nested dissection), P A P^T = L D L^T
+the least fill of minimum degree, nested dissection and CHOLMOD's), P A P^T = L D L^T
 with L unit lower triangular, stored by columns
 (``Lp``, ``Li``, ``Lx``: the strictly lower part, rows ascending) and D (n,). The factorization
 is the up-looking LDL^T of T. Davis's LDL package (``symbolic``, ``numeric``), so the pattern of
@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 from scipy.sparse import csc_matrix
 
-from .ordering import fill_reducing, preferred
+from .ordering import HAVE_CHOLMOD, fill_reducing
 
 # -- factorization ----------------------------------------------------------------------------
 
@@ -272,8 +272,8 @@ class LDLFactor:
     RuntimeError when A is not positive definite.
 
     ``order``: the fill-reducing permutation (n,) int (P[k] = row of A at position k), factorized
-    here; None: the preferred ordering (ordering.py): CHOLMOD's ordering and numeric factorization
-    (scikit-sparse), taken over, or METIS' ordering factorized here.
+    here; None: ordering.py's (of the particle blocks where ``blocks`` is given), factorized by
+    CHOLMOD (scikit-sparse) and taken over where it is installed, here otherwise.
     """
 
     def __init__(
@@ -283,12 +283,12 @@ class LDLFactor:
         A.sort_indices()
         n = A.shape[0]
         self.n = n
-        if order is None and preferred() != "cholmod":  # METIS' ordering, factorized here
-            order = block_order(A, blocks) if blocks is not None else fill_reducing(A)
         if order is None:
-            pre = None if blocks is None else block_order(A, blocks)
-            self._from_cholmod(A if pre is None else csc_matrix(A[pre][:, pre]), pre)
-        else:
+            order = block_order(A, blocks) if blocks is not None else fill_reducing(A)
+            if HAVE_CHOLMOD:  # CHOLMOD's numeric factorization on that ordering, taken over
+                self._from_cholmod(csc_matrix(A[order][:, order]), order)
+                order = None
+        if order is not None:
             P = np.ascontiguousarray(order, np.int64)
             Pinv = np.empty(n, np.int64)
             Pinv[P] = np.arange(n)
@@ -393,22 +393,23 @@ class LDLFactor:
 
 
 def graph_order(g: csc_matrix) -> np.ndarray:
-    """(n,) a fill-reducing ordering of the symmetric pattern ``g`` (ordering.py: CHOLMOD's
-    where scikit-sparse is installed, else METIS' nested dissection)."""
-    return fill_reducing(g)
+    """(n,) one quick fill-reducing ordering of the symmetric pattern ``g``, for estimates (the
+    resource guard): ordering.py's first candidate only, within a few per cent of the engine's
+    own choice."""
+    return fill_reducing(g, quick=True)
 
 
 def block_order(A: csc_matrix, blocks: np.ndarray) -> np.ndarray:
     """(n,) a fill-reducing ordering of A that keeps each block's rows together (``blocks``
-    (n,): the particle of each DOF): CHOLMOD's ordering of the block graph, nine times smaller
-    than A's for 3 DOFs a particle, and on these packings as good or better (a square lattice's
-    factor: 30 % fewer entries than CHOLMOD's ordering of A itself)."""
+    (n,): the particle of each DOF): the ordering of the block graph (ordering.py), nine times
+    smaller than A's for 3 DOFs a particle, and on these packings as good or better (a square
+    lattice's factor: 30 % fewer entries than CHOLMOD's ordering of A itself)."""
     from scipy.sparse import coo_matrix
 
     ids, inv = np.unique(blocks, return_inverse=True)
     c = A.tocoo()
     g = coo_matrix((np.ones(len(c.row)), (inv[c.row], inv[c.col])), shape=(len(ids),) * 2)
-    pb = graph_order(g.tocsc())
+    pb = fill_reducing(g.tocsc())
     rank = np.empty(len(ids), np.int64)
     rank[pb] = np.arange(len(ids))
     return np.lexsort((np.arange(A.shape[0]), rank[inv])).astype(np.int64)

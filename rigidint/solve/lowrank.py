@@ -27,6 +27,7 @@ from scipy.sparse import csr_matrix
 from .factor import fast_factorize
 from .linalg import full_field, pinned_solve
 from .mechanisms import DENOM_TOL
+from .rowops import all_finite, changed_rows, row_on_free
 from .solver import SolverBase
 
 
@@ -91,12 +92,8 @@ class LowRankSolver(SolverBase):
 
     def _update(self, row: int, delta: float) -> bool:
         B = self.B
-        lo, hi = B.indptr[row], B.indptr[row + 1]
-        cols, vals = B.indices[lo:hi], B.data[lo:hi]
-        p = self.pos[cols]
-        onF = p >= 0
-        pf, vf = p[onF], vals[onF]
-        beta = -float(vals[~onF] @ self.u0[cols[~onF]])  # b_P . u_P enters the right-hand side
+        # b_P . u_P enters the right-hand side
+        pf, vf, beta = row_on_free(B.indptr, B.indices, B.data, self.pos, self.u0, row)
         s = self._apply_inverse(pf, vf)
         if 1.0 + delta * float(vf @ s[pf]) < DENOM_TOL:
             # the crack leaves a mechanism with mode s: pin it first (no work, no force)
@@ -133,12 +130,10 @@ class LowRankSolver(SolverBase):
             # restart at the last solved state (its pins are complete: every crack since the
             # last fresh start went through the denominator test), then update as usual
             self._refactor(self.k, self.free)
-        rows = np.unique(rows)
-        rows = rows[k[rows] != self.k[rows]]
-        for row in rows:
-            if not self._update(int(row), float(k[row] - self.k[row])):
+        for row in changed_rows(np.asarray(rows, np.int64), k, self.k).tolist():
+            if not self._update(row, float(k[row] - self.k[row])):
                 return self.factorize(k, free)
             self.k[row] = k[row]
-        if not np.all(np.isfinite(self.x)):
+        if not all_finite(self.x):
             return self.factorize(k, free)
         return full_field(self.u0, self.f, self.x)

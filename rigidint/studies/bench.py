@@ -291,6 +291,109 @@ def plot(results, path: Path) -> None:
     plt.close(fig)
 
 
+# -- the large runs (--big): whole runs to 6 w_peak, every event exact ---------------------------
+
+#: (label, side in in): Fuller 0.2-0.8 in, the material and gradation of fuller_large and
+#: fuller_100k, in a square specimen notched a quarter deep, run to 6 w_peak with the default
+#: engine (10k: fuller_large's specimen; 100k: fuller_100k's)
+LARGE = [("10k", 36.0), ("30k", 64.0), ("100k", 116.0)]
+
+
+def large_scene(side: float):
+    """The large-run scene of ``side`` in (fuller_100k's values, the specimen scaled)."""
+    return load_scene("fuller_100k").with_values(
+        **{"specimen.width": side, "specimen.height": side, "notch.depth": side / 4}
+    )
+
+
+def large_run(label: str, side: float, max_events: int | None = None) -> dict[str, Any]:
+    """One whole run to the scene's stop rule (6 w_peak): events, CPU time of the setup (the
+    engine: ordering, factorization, mechanisms) and of the events, events/s, peak memory, and
+    where the events' time went (the solver's update and new solution, the force pass with the
+    equilibrium residual, the rest: ratios, rigidity, checks, Python)."""
+    import resource
+
+    from ..pipeline import make_engine
+    from ..solve import guard
+
+    sc = large_scene(side)
+    if max_events is not None:
+        sc = sc.with_values(**{"run.max_events": max_events})
+    t = time.perf_counter()
+    spec = build(sc)
+    build_s = time.perf_counter() - t
+    t = clock()
+    with guard.forced():
+        eng = make_engine(sc, spec)
+    setup_s = clock() - t
+    acc: dict[str, float] = {}
+    eng.solver.update = _timed(eng.solver.update, "solver", acc)  # type: ignore[method-assign]
+    eng._forces = _timed(eng._forces, "forces", acc)  # type: ignore[method-assign]
+    t = clock()
+    n = sum(1 for _ in eng.run())
+    run_s = clock() - t
+    return {
+        "size": label,
+        "particles": spec.n_kept,
+        "interfaces": spec.m,
+        "engine": eng.solver.name,
+        "events": n,
+        "stop": eng.stop_reason,
+        "build_s": build_s,
+        "setup_s": setup_s,
+        "run_s": run_s,
+        "total_s": setup_s + run_s,
+        "events_per_s": n / run_s if run_s > 0 else float("inf"),
+        "solver_s": acc.get("solver", 0.0),
+        "forces_s": acc.get("forces", 0.0),
+        "factor_entries": eng.numerics()["factor_entries"],
+        "peak_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
+    }
+
+
+def large_table(rows) -> str:
+    lines = [
+        "| size | particles | engine | events | stop | setup (s) | events (s) | total (s) | "
+        "events/s | solver / forces / rest (% of events) | factor entries (M) | peak memory (GB) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        run = r["run_s"] or 1.0
+        sv, fp = 100 * r["solver_s"] / run, 100 * r["forces_s"] / run
+        lines.append(
+            f"| {r['size']} | {r['particles']:,} | {r['engine']} | {r['events']} | {r['stop']} | "
+            f"{r['setup_s']:.1f} | {r['run_s']:.1f} | {r['total_s']:.1f} | "
+            f"{r['events_per_s']:.0f} | {sv:.0f} / {fp:.0f} / {100 - sv - fp:.0f} | "
+            f"{r['factor_entries'] / 1e6:.3g} | {r['peak_bytes'] / 1e9:.2f} |"
+        )
+    return "\n".join(lines)
+
+
+def large_runs(labels: list[str] | None = None) -> list[dict[str, Any]]:
+    """Each large run in a fresh process (its own peak memory), CPU times:
+
+    python -c "from rigidint.studies.bench import large_runs, large_table; \
+    print(large_table(large_runs()))"
+    """
+    import subprocess
+    import sys
+
+    rows = []
+    for label, side in LARGE:
+        if labels is not None and label not in labels:
+            continue
+        code = (
+            "import json; from rigidint.studies.bench import large_run; "
+            f"print(json.dumps(large_run({label!r}, {side!r})))"
+        )
+        out = subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, check=True
+        ).stdout
+        rows.append(json.loads(out.strip().splitlines()[-1]))
+        print(large_table(rows[-1:]).splitlines()[-1], file=sys.stderr, flush=True)
+    return rows
+
+
 def run_benchmark(
     wanted: list[str],
     out: Path,
@@ -304,9 +407,7 @@ def run_benchmark(
     ``{"interfaces.geometry": "power", "interfaces.stiffness": "length"}``)."""
     import sys
 
-    sizes = SIZES + (BIG if big else [])
-    if big and "100k" not in wanted:
-        wanted.append("100k")
+    sizes = SIZES + BIG
     out.mkdir(parents=True, exist_ok=True)
     if "cholmod" not in available_engines():
         print(
@@ -334,12 +435,25 @@ def run_benchmark(
             for blabel, builder, b_exact, b_ref in BUILT:
                 if blabel in wanted:
                     done(bench_size(blabel, builder, b_exact, b_ref, repeat))
-    (out / "bench.json").write_text(json.dumps(results, indent=2))
+    large = large_runs() if big else []
+    (out / "bench.json").write_text(
+        json.dumps({"sizes": results, "large": large} if big else results, indent=2)
+    )
     sets = "".join(f" --set {k}={v}" for k, v in extra.items())
     command = f"rigidint bench --sizes {','.join(wanted)} --repeat {repeat}{sets}"
-    (out / "bench.md").write_text(page(results, command))
+    command += " --big" if big else ""
+    text = page(results, command)
+    if large:
+        text += (
+            "\n## Large runs\n\nEach to 6 w_peak, every event exact, with the default "
+            "engine, in a process of its own (CPU time; Fuller 0.2-0.8 in, notched a quarter "
+            "deep: docs/research.md, the large runs).\n\n" + large_table(large) + "\n"
+        )
+    (out / "bench.md").write_text(text)
     plot(results, out / "bench.png")
     print(table(results))
+    if large:
+        print(large_table(large))
     print(f"-> {out}/bench.json, bench.md, bench.png")
     return results
 
