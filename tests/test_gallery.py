@@ -37,6 +37,9 @@ SMALL = {
         "particles.aggregate_fraction=0.76",
     ],
 }
+SMALL["fuller_100k.toml"] = SMALL["fuller_large.toml"]  # the same gradation, 10x the discs
+#: scenes that even the slow set runs on their small specimen (tens of minutes a run)
+HUGE = {"fuller_100k.toml"}
 
 
 def small(name: str, events: int = SMALL_EVENTS):
@@ -246,4 +249,4 @@ def test_every_scene_runs_to_its_stop_on_seeds_0_to_4(name, seed):
 @pytest.mark.parametrize("seed", SEEDS_SLOW)
 @pytest.mark.parametrize("name", ALL)
 def test_every_scene_runs_to_its_stop_on_seeds_0_to_49(name, seed):
-    runs_to_its_stop(name, seed)
+    runs_to_its_stop(name, seed, *(SMALL[name] if name in HUGE else []))
