@@ -236,3 +236,21 @@ def test_solver_protocol_is_complete_and_every_solver_gives_the_reference_state(
         assert (stats.updates > 0) == (name != "reference"), name
         with pytest.raises(dataclasses.FrozenInstanceError):
             stats.updates = 0  # type: ignore[misc]
+
+
+def test_large_run_reports_a_whole_run_and_its_table():
+    """bench --big's rows: a run to the scene's stop rule (here cut at a few events on a small
+    specimen of fuller_100k's gradation), its CPU times and where they went."""
+    from rigidint.studies.bench import LARGE, large_run, large_scene, large_table
+
+    assert [side for _, side in LARGE] == [36.0, 64.0, 116.0]
+    sc = large_scene(116.0)
+    assert sc["specimen"]["width"] == 116.0 and sc["notch"]["depth"] == 29.0
+    assert sc["run"]["w_max_over_peak"] == 6.0
+    row = large_run("small", 10.0, max_events=6)
+    assert row["events"] == 6 and row["stop"] == "max_events"
+    assert row["engine"] in ("lowrank", "cholmod") and row["particles"] > 100
+    assert 0 < row["solver_s"] + row["forces_s"] <= row["run_s"] + 1e-9
+    assert row["total_s"] == pytest.approx(row["setup_s"] + row["run_s"])
+    lines = large_table([row]).splitlines()
+    assert len(lines) == 3 and lines[2].startswith("| small | ")
