@@ -247,7 +247,7 @@ def test_large_run_reports_a_whole_run_and_its_table():
     sc = large_scene(116.0)
     assert sc["specimen"]["width"] == 116.0 and sc["notch"]["depth"] == 29.0
     assert sc["run"]["w_max_over_peak"] == 6.0
-    row = large_run("small", 10.0, max_events=6)
+    row = large_run("small", 12.0, 6, {"particles.aggregate_fraction": 0.76})
     assert row["events"] == 6 and row["stop"] == "max_events"
     assert row["engine"] in ("lowrank", "cholmod") and row["particles"] > 100
     assert 0 < row["solver_s"] + row["forces_s"] <= row["run_s"] + 1e-9

@@ -306,7 +306,9 @@ def large_scene(side: float):
     )
 
 
-def large_run(label: str, side: float, max_events: int | None = None) -> dict[str, Any]:
+def large_run(
+    label: str, side: float, max_events: int | None = None, values: dict | None = None
+) -> dict[str, Any]:
     """One whole run to the scene's stop rule (6 w_peak): events, CPU time of the setup (the
     engine: ordering, factorization, mechanisms) and of the events, events/s, peak memory, and
     where the events' time went (the solver's update and new solution, the force pass with the
@@ -319,6 +321,8 @@ def large_run(label: str, side: float, max_events: int | None = None) -> dict[st
     sc = large_scene(side)
     if max_events is not None:
         sc = sc.with_values(**{"run.max_events": max_events})
+    if values:  # other scene values (a small specimen packs less densely near its walls)
+        sc = sc.with_values(**values)
     t = time.perf_counter()
     spec = build(sc)
     build_s = time.perf_counter() - t
