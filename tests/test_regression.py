@@ -214,6 +214,28 @@ PINS = {
         W_f=0.007084511738059071,
         stop="w_max",
     ),
+    # on fuller_large's small specimen (SMALL_100K below): the whole one is 10^5 discs
+    "fuller_100k": dict(
+        generated=989,
+        kept=988,
+        interfaces=2360,
+        cut_by_notch=14,
+        events=100,
+        cracked=100,
+        left=0,
+        P_peak=1079.1723954830595,
+        w_peak=2.777684894987906e-05,
+        W_f=0.004027849956338569,
+        stop="max_events",
+    ),
+}
+#: fuller_100k is pinned over 100 events of a 12 x 12 in specimen of its gradation
+SMALL_100K = {
+    "run.max_events": 100,
+    "specimen.width": 12.0,
+    "specimen.height": 12.0,
+    "notch.depth": 3.0,
+    "particles.aggregate_fraction": 0.76,
 }
 #: fuller_large to its own stop (w_max_over_peak = 4): about 2 minutes here
 FULLER_LARGE_TO_STOP = dict(events=2284, P_peak=3385.3069, w_peak=8.483964e-05)
@@ -246,6 +268,7 @@ def test_every_gallery_scene_is_pinned():
 @pytest.mark.parametrize("name", sorted(PINS))
 def test_gallery_scene_at_seed_0_matches_its_pinned_values(name):
     overrides = {"run.max_events": 100} if name == "fuller_large" else None
+    overrides = SMALL_100K if name == "fuller_100k" else overrides
     got, want = _measure(name, overrides), PINS[name]
     for key, value in want.items():
         if isinstance(value, float):
