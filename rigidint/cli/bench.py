@@ -22,8 +22,9 @@ discs; the last is scene fuller_100k): events/s, setup and total CPU time, peak 
 rows of the table (bench.md, bench.json), per size:
   reference           a fresh sparse factorization and solve per state (the oracle)
   lowrank (exact)     product-form updates of one factorization; events equal to the reference
-  cholmod (exact)     one LDL^T changed in place by rank-one updates (ordering: METIS, or
-                      CHOLMOD's with scikit-sparse); events equal to the reference
+  cholmod (exact)     one LDL^T changed in place by rank-one updates (ordering: the least
+                      fill of minimum degree, METIS and CHOLMOD's where scikit-sparse is
+                      installed); events equal to the reference
   ENGINE batch 0.01   approximate: every interface within 1 % (5 %) of the largest ratio
   ENGINE batch 0.05   cracks in the same event (fewer solves); its peak and W_f errors shown
 columns: events/s, speed-up against the reference in the same run, the first event that differs
