@@ -1,10 +1,9 @@
 """The fastest exact engine: one LDL^T factor, changed in place by compiled rank-one updates.
 
-Runs with the default install: the fill-reducing ordering is METIS' nested dissection (pymetis),
-or CHOLMOD's where the optional scikit-sparse 0.4.16 is installed (ordering.py; Debian: ``apt-get
-install libsuitesparse-dev`` then ``pip install scikit-sparse==0.4.16``); the factor itself and
-every change of it are ldlt.py's compiled loops (no wrapper between the Python engine and the
-factor).
+Runs with the default install: the fill-reducing ordering is the least fill of minimum degree
+(SciPy) and METIS' nested dissection (pymetis), and of CHOLMOD's too where the optional
+scikit-sparse 0.4.16 is installed (ordering.py); the factor itself and every change of it are
+ldlt.py's compiled loops (no wrapper between the Python engine and the factor).
 
 A change k[row] += delta of one row b of B is K + delta b b^T. Per changed row, the forward
 solve L^-1 b on b's elimination-tree path gives b^T A^-1 b, hence the Sherman-Morrison
@@ -37,7 +36,7 @@ from .mechanisms import DENOM_TOL
 from .rowops import all_finite, changed_rows
 from .solver import SolverBase
 
-#: always: the ordering is METIS' (pymetis, a dependency) where CHOLMOD's is not installed
+#: always: the orderings need only SciPy and pymetis (dependencies)
 AVAILABLE = True
 
 #: held DOFs (of particles that left) beyond which a fresh factorization is cheaper than the
