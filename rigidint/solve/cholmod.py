@@ -1,10 +1,9 @@
 """The fastest exact engine: one LDL^T factor, changed in place by compiled rank-one updates.
 
-Runs with the default install: the fill-reducing ordering is METIS' nested dissection (pymetis),
-or CHOLMOD's where the optional scikit-sparse 0.4.16 is installed (ordering.py; Debian: ``apt-get
-install libsuitesparse-dev`` then ``pip install scikit-sparse==0.4.16``); the factor itself and
-every change of it are ldlt.py's compiled loops (no wrapper between the Python engine and the
-factor).
+Runs with the default install: the fill-reducing ordering is the least fill of minimum degree
+(SciPy) and METIS' nested dissection (pymetis), and of CHOLMOD's too where the optional
+scikit-sparse 0.4.16 is installed (ordering.py); the factor itself and every change of it are
+ldlt.py's compiled loops (no wrapper between the Python engine and the factor).
 
 A change k[row] += delta of one row b of B is K + delta b b^T. Per changed row, the forward
 solve L^-1 b on b's elimination-tree path gives b^T A^-1 b, hence the Sherman-Morrison
@@ -34,9 +33,10 @@ from scipy.sparse import csr_matrix
 from .ldlt import LDLFactor
 from .linalg import full_field, pinned_solve
 from .mechanisms import DENOM_TOL
+from .rowops import all_finite, changed_rows
 from .solver import SolverBase
 
-#: always: the ordering is METIS' (pymetis, a dependency) where CHOLMOD's is not installed
+#: always: the orderings need only SciPy and pymetis (dependencies)
 AVAILABLE = True
 
 #: held DOFs (of particles that left) beyond which a fresh factorization is cheaper than the
@@ -150,10 +150,8 @@ class CholmodSolver(SolverBase):
         if free is not self._seen and not np.array_equal(free, self.free):
             if not self._hold(F, free, corr):
                 return self.factorize(k, free)
-        rows = np.unique(rows)
-        rows = rows[k[rows] != self.k[rows]]
-        for row in rows:
-            if not self._change(F, int(row), float(k[row] - self.k[row]), corr):
+        for row in changed_rows(np.asarray(rows, np.int64), k, self.k).tolist():
+            if not self._change(F, row, float(k[row] - self.k[row]), corr):
                 return self.factorize(k, free)
             self.k[row] = k[row]
         if corr:
@@ -161,7 +159,7 @@ class CholmodSolver(SolverBase):
             val = np.concatenate([c[1] for c in corr])
             dx, _ = F.sparse_solve(idx, val)
             self.x += dx
-        if not np.all(np.isfinite(self.x)):
+        if not all_finite(self.x):
             return self.factorize(k, free)
         self._seen = free  # the engine hands the same array until its free set changes
         return self._field()
