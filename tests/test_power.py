@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 
 from rigidint.errors import RigidintError
+from rigidint.model import power_clip
 from rigidint.model.cells import _clip, particle_cells
 from rigidint.model.network import build_network
-from rigidint.model.pipeline import Pipeline, build, make_engine
-from rigidint.model.power import power_facets
+from rigidint.model.pipeline import Pipeline, build, make_engine, make_packing
+from rigidint.model.power import hull_facets, power_facets
 from rigidint.scene import default_scene, load_scene
 from rigidint.solve.assembly import kinematic_matrix, row_stiffness
 from rigidint.solve.engine import Engine
@@ -172,6 +173,64 @@ def test_cells_equal_an_independent_clipping(seed):
             pts = a[on]
             length = np.ptp(pts @ np.array([-n[1], n[0]]) / np.linalg.norm(n)) if len(pts) else 0
             assert ((i, j) in pairs) == (length > 1e-9), (i, j, length)
+
+
+def assert_same_facets(x, w, width, height):
+    """The clipped cells (the compiled construction) against the lifted hull (qhull): the same
+    pairs in the same order, the same facets on the edges, centres and lengths to 1e-12."""
+    a, b = power_facets(x, w, width, height), hull_facets(x, w, width, height)
+    size = max(width, height)
+    assert np.array_equal(a.i, b.i) and np.array_equal(a.j, b.j)
+    assert np.array_equal(a.edge, b.edge) and np.array_equal(a.edge_disc, b.edge_disc)
+    for ea, eb in ((a.ends, b.ends), (a.edge_ends, b.edge_ends)):
+        assert np.abs(ea.mean(axis=1) - eb.mean(axis=1)).max() < 1e-12 * size
+        la = np.linalg.norm(ea[:, 1] - ea[:, 0], axis=1)
+        lb = np.linalg.norm(eb[:, 1] - eb[:, 0], axis=1)
+        assert np.abs(la - lb).max() < 1e-12 * size
+    assert np.abs(a.edge_ends - b.edge_ends).max() < 1e-12 * size  # same orientation
+    return a
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_clipped_cells_equal_the_lifted_hull_on_packings(seed):
+    for values in ({"particles.seed": seed}, {**FULLER, "particles.seed": seed}):
+        pk = make_packing(scene(**values))
+        R = 1.2 * pk.r
+        assert_same_facets(pk.x, R * R, pk.width, pk.height)
+
+
+def test_clipped_cells_equal_the_lifted_hull_on_a_lattice():
+    spec = build(load_scene(SCENES / LATTICE).with_values(**POWER))
+    p = spec.packing
+    R = spec.network.beta * p.r[: spec.n_generated]
+    f = assert_same_facets(p.x[: spec.n_generated], R * R, p.width, p.height)
+    assert len(f.i) > 0
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_clipped_cells_equal_the_lifted_hull_on_sparse_points_and_empty_cells(seed):
+    """Points far apart (neighbours far beyond any chord's reach) with weights from 0 to much
+    more than the spacing squared, so that many cells are empty: the search goes ring after
+    ring until no disc can cut the cell."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 400))
+    width, height = 10.0 * rng.uniform(0.2, 3.0), 10.0
+    x = rng.uniform([0, 0], [width, height], (n, 2))
+    spacing2 = width * height / n
+    w = rng.uniform(0, 1, n) ** 4 * spacing2 * rng.uniform(0.01, 20.0)
+    f = assert_same_facets(x, w, width, height)
+    if seed == 0:
+        assert len(np.unique(np.concatenate([f.i, f.j, f.edge_disc]))) < n  # some are empty
+
+
+def test_a_cell_beyond_the_clipping_buffer_falls_back_to_the_hull():
+    """A large disc inside a ring of more small discs than the clipping holds vertices."""
+    k = 2 * power_clip.MAXV
+    angle = np.linspace(0, 2 * np.pi, k, endpoint=False)
+    x = np.vstack([[5.0, 5.0], 5.0 + 3.0 * np.column_stack([np.cos(angle), np.sin(angle)])])
+    w = np.concatenate([[4.0], np.full(k, 0.01)])
+    f = assert_same_facets(x, w, 10.0, 10.0)
+    assert np.count_nonzero(f.i == 0) == k  # the big cell has a facet to every small disc
 
 
 def test_explorer_cells_are_the_power_cells():

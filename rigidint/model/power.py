@@ -6,15 +6,23 @@ boundary between i and j lies on the radical axis of the two influence circles, 
 carries the paper's chord: it is perpendicular to x_j - x_i at the distance
 a_i = (d^2 + w_i - w_j) / (2 d) from x_i (a_i may be negative: then x_i lies beyond it).
 
-Method: lifting. The points (x_i, |x_i|^2 - w_i) in 3D; the lower faces of their convex hull
-(scipy.spatial.ConvexHull, qhull) are the triangles of the regular triangulation, whose dual is the
-power diagram: the vertex of a triangle is the point of equal power to its three discs; an inner
-edge of the triangulation gives the segment between its two triangles' vertices, an edge on the
-hull gives a ray going outward. Every segment and ray is clipped to the rectangle (the facet
+Method: clipping (power_clip.py, compiled): each disc's cell is the rectangle cut by the radical
+line of every disc near enough to cut it, found ring by ring in a grid until no farther disc can
+(the proof is in power_clip.py); the facets are the cells' edges, each inner one from its smaller
+disc. It takes about a third of the chords' time at 1e5 discs (docs/power.md).
+
+The cross-check and fallback (``hull_facets``, used where a cell has more vertices than the
+clipping holds): lifting. The points (x_i, |x_i|^2 - w_i) in 3D; the lower faces of their convex
+hull (scipy.spatial.ConvexHull, qhull) are the triangles of the regular triangulation, whose dual
+is the power diagram: the vertex of a triangle is the point of equal power to its three discs; an
+inner edge of the triangulation gives the segment between its two triangles' vertices, an edge on
+the hull gives a ray going outward. Every segment and ray is clipped to the rectangle (the facet
 between i and j is cell_i n cell_j n rectangle, so clipping the whole diagram's edge is exact).
 The facets on the rectangle's edges come from the 1D power diagram along each edge: along the
 edge p(s) = e0 + s u the power of disc k is s^2 + m_k s + b_k, so the owners are the lower
-envelope of the lines m_k s + b_k, i.e. the lower convex hull of the points (m_k, b_k).
+envelope of the lines m_k s + b_k, i.e. the lower convex hull of the points (m_k, b_k). The two
+give the same pairs in the same order, and the same facets to about 1e-14 of the specimen's size
+(tests/test_power.py).
 
 A disc that is no vertex of the lower hull has an empty cell (a small disc beside a much larger
 one: with R = beta r that needs a size ratio above (beta^2 + 1) / (beta^2 - 1)); it has no facet.
@@ -59,7 +67,49 @@ _EDGE_LINES = (
 
 def power_facets(x: np.ndarray, w: np.ndarray, width: float, height: float) -> PowerFacets:
     """The power diagram of the points x (N, 2) with weights w (N,) in^2, clipped to
-    [0, width] x [0, height] (every point inside it)."""
+    [0, width] x [0, height] (every point inside it): each cell by clipping (power_clip.py,
+    compiled), or the lifted hull (``hull_facets``) where a cell has more vertices than the
+    clipping holds. The two give the same facets (tests/test_power.py)."""
+    if len(x) < 3 or np.linalg.matrix_rank(x[1:] - x[0]) < 2:
+        return hull_facets(x, w, width, height)  # its error message
+    from .power_clip import clip_cells  # numba: loaded with the first power network
+
+    scale = max(width, height)
+    # about two discs per grid cell; margin: the rounding of the stopping test
+    h = max(float(np.sqrt(2.0 * width * height / len(x))), 1e-9 * scale)
+    disc, lab, ends, ok = clip_cells(
+        np.ascontiguousarray(x, np.float64), np.ascontiguousarray(w, np.float64),
+        float(width), float(height), h, 1e-10 * scale * scale,
+    )  # fmt: skip
+    if not ok:
+        return hull_facets(x, w, width, height)
+    ends = ends.reshape(-1, 2, 2)
+    length = np.hypot(*(ends[:, 1] - ends[:, 0]).T)
+    keep = length > MIN_FACET * scale
+    disc, lab, ends = disc[keep], lab[keep], ends[keep]
+    inner = lab >= 0
+    i, j, inner_ends = disc[inner], lab[inner], ends[inner]
+    order = np.argsort(i * len(x) + j, kind="stable")
+    edge = -lab[~inner] - 1
+    edge_ends = ends[~inner]
+    # along each edge by increasing coordinate (the cells run counter-clockwise: the top and
+    # left edges backwards)
+    back = (edge == 1) | (edge == 2)
+    edge_ends[back] = edge_ends[back][:, ::-1]
+    along = np.where(edge < 2, edge_ends[:, 0, 0], edge_ends[:, 0, 1])
+    eorder = np.lexsort((along, edge))
+    return PowerFacets(
+        i=i[order],
+        j=j[order],
+        ends=inner_ends[order],
+        edge_disc=disc[~inner][eorder],
+        edge=edge[eorder],
+        edge_ends=edge_ends[eorder],
+    )
+
+
+def hull_facets(x: np.ndarray, w: np.ndarray, width: float, height: float) -> PowerFacets:
+    """``power_facets`` by lifting to a convex hull (qhull): the method in the module's text."""
     scale = max(width, height)
     # centred coordinates keep the lifted heights small (qhull's precision is relative)
     o = np.array([width / 2, height / 2])

@@ -12,6 +12,7 @@ separated before).
     python -m rigidint.studies.geometry paper1987 100:110 out_dir [max_events [variants]]
     python -m rigidint.studies.geometry table out_dir/paper1987_geometry.json   (markdown)
     python -m rigidint.studies.geometry cracks paper1987 100 cracks.png
+    python -m rigidint.studies.geometry speed [pairs]   (network build, chords against power)
 """
 
 from __future__ import annotations
@@ -244,7 +245,42 @@ def crack_figure(scene: Scene, seed: int, path: Path) -> None:
     fig.savefig(path)
 
 
+def speed(pairs: int = 5, side: float = 115.0, seed: int = 100) -> list[dict[str, float]]:
+    """The network build for about 1e5 discs (Fuller 0.2-0.8 in, q = 0.5, side x side in):
+    chords against power in one process, alternating which goes first; wall and CPU seconds."""
+    import os
+    import time
+
+    from ..model.gradation import Gradation
+    from ..model.network import build_network
+    from ..model.packing import pack
+
+    p = pack(Gradation("fuller", 0.2, 0.8, 0.5, None), side, side, seed)
+    print(f"{p.n} discs", flush=True)
+    build_network(p, 1.2, "power")  # the compiled code loaded
+    rows = []
+    for k in range(pairs):
+        row: dict[str, float] = {}
+        for g in ("chords", "power") if k % 2 == 0 else ("power", "chords"):
+            t0, c0 = time.perf_counter(), time.process_time()
+            build_network(p, 1.2, g)
+            row[g], row[g + "_cpu"] = time.perf_counter() - t0, time.process_time() - c0
+        row["load"] = os.getloadavg()[0]
+        rows.append(row)
+        print(
+            f"pair {k + 1}: chords {row['chords']:.3f} s (CPU {row['chords_cpu']:.3f}), "
+            f"power {row['power']:.3f} s (CPU {row['power_cpu']:.3f}), power / chords "
+            f"{row['power'] / row['chords']:.2f} (CPU "
+            f"{row['power_cpu'] / row['chords_cpu']:.2f}), load {row['load']:.1f}",
+            flush=True,
+        )
+    return rows
+
+
 def main(argv: list[str]) -> int:
+    if argv[0] == "speed":  # speed [PAIRS]
+        speed(int(argv[1]) if len(argv) > 1 else 5)
+        return 0
     if argv[0] == "cracks":  # cracks SCENE SEED FILE.png
         crack_figure(load_scene(argv[1]), int(argv[2]), Path(argv[3]))
         return 0
