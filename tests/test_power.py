@@ -4,6 +4,7 @@ boundary option on the power geometry (docs/power.md)."""
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -59,6 +60,14 @@ def patch_scene(values):
 CASES = [*packings(), ("lattice", LATTICE)]
 
 
+@functools.cache
+def patch_stages(label):
+    """(pipeline, specimen) of a case, built once for the identities (the pipeline's packing and
+    network stages) and the patch test (the specimen); the stages are frozen."""
+    pipe = Pipeline()
+    return pipe, pipe.specimen(patch_scene(dict(CASES)[label]))
+
+
 # -- the diagram's identities ------------------------------------------------------------------
 
 
@@ -82,9 +91,7 @@ def cell_sums(net, x):
 
 @pytest.mark.parametrize("label,values", CASES, ids=[c[0] for c in CASES])
 def test_cells_close_tile_the_specimen_and_facets_are_perpendicular(label, values):
-    sc = patch_scene(values)
-    pipe = Pipeline()
-    pipe.specimen(sc)
+    pipe, _ = patch_stages(label)
     p, net = pipe.packing, pipe.network
     assert p is not None and net is not None and net.edges is not None
     size = max(p.width, p.height)
@@ -260,7 +267,7 @@ def test_patch_test_is_exact(label, values):
     """power, length, G = E, top and bottom through boundary interfaces, sides free: the first
     event's secant stiffness is E t W / H, and the affine field is an equilibrium."""
     sc = patch_scene(values)
-    spec = build(sc)
+    spec = patch_stages(label)[1]
     p = spec.packing
     first = next(iter(make_engine(sc, spec).run()))
     assert first.P_peak / first.w == pytest.approx(
@@ -378,8 +385,9 @@ def test_chords_are_not_uniform():
 # -- everything else works with it -------------------------------------------------------------
 
 
-def compare(spec, stop, engine):
-    ref = list(Engine(spec, stop, "reference").run())
+def compare(spec, stop, engine, ref=None):
+    """The fast engine's events against the reference's (``ref``: those, already run)."""
+    ref = list(Engine(spec, stop, "reference").run()) if ref is None else ref
     fast = list(Engine(spec, stop, engine).run())
     assert len(ref) == len(fast) > 0
     for a, b in zip(ref, fast, strict=True):
@@ -401,8 +409,23 @@ def compare(spec, stop, engine):
     ],
     ids=["particles", "interfaces", "gap", "fuller"],
 )
-def test_fast_engines_equal_the_reference_event_by_event(values, engine):
-    compare(build(scene(**values)), StopRules(max_events=120), engine)
+def test_fast_engines_equal_the_reference_event_by_event(values, engine, reference_runs):
+    # the reference runs once per scene for every fast engine
+    key = repr(sorted(values.items()))
+    if key not in reference_runs:
+        spec = build(scene(**values))
+        reference_runs[key] = spec, list(Engine(spec, STOP_120, "reference").run())
+    spec, ref = reference_runs[key]
+    compare(spec, STOP_120, engine, ref)
+
+
+STOP_120 = StopRules(max_events=120)
+
+
+@pytest.fixture(scope="module")
+def reference_runs():
+    """(specimen, reference events) by scene values, shared by the fast engines' tests."""
+    return {}
 
 
 def test_compiled_force_pass_equals_the_sparse_one_off_the_center_line():
@@ -597,6 +620,16 @@ def test_geometry_study_variants():
         assert v.get("specimen.boundary") == "interfaces"
         assert v.get("specimen.bonded_layer") == 1.6  # 1 d_max of the paper's gradation
     assert g.get("interfaces.geometry") == "chords"
+
+
+def test_geometry_speed_command_times_both_geometries_alternating(capsys):
+    from rigidint.studies.geometry import main
+
+    assert main(["speed", "2", "6"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].endswith(" discs") and int(lines[0].split()[0]) > 20
+    assert [ln.split(":")[0] for ln in lines[1:]] == ["pair 1", "pair 2"]
+    assert all("chords" in ln and "power" in ln and "load" in ln for ln in lines[1:])
 
 
 def test_bench_takes_the_geometry_and_refuses_a_bad_one_in_one_line(capsys):

@@ -12,7 +12,7 @@ separated before).
     python -m rigidint.studies.geometry paper1987 100:110 out_dir [max_events [variants]]
     python -m rigidint.studies.geometry table out_dir/paper1987_geometry.json   (markdown)
     python -m rigidint.studies.geometry cracks paper1987 100 cracks.png
-    python -m rigidint.studies.geometry speed [pairs]   (network build, chords against power)
+    python -m rigidint.studies.geometry speed [pairs [side]]   (network build, both geometries)
 """
 
 from __future__ import annotations
@@ -278,8 +278,8 @@ def speed(pairs: int = 5, side: float = 115.0, seed: int = 100) -> list[dict[str
 
 
 def main(argv: list[str]) -> int:
-    if argv[0] == "speed":  # speed [PAIRS]
-        speed(int(argv[1]) if len(argv) > 1 else 5)
+    if argv[0] == "speed":  # speed [PAIRS [SIDE]]
+        speed(int(argv[1]) if len(argv) > 1 else 5, float(argv[2]) if len(argv) > 2 else 115.0)
         return 0
     if argv[0] == "cracks":  # cracks SCENE SEED FILE.png
         crack_figure(load_scene(argv[1]), int(argv[2]), Path(argv[3]))
