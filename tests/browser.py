@@ -29,3 +29,9 @@ def launch(playwright, user_data_dir: str, flags: list[str] | None = None, **opt
         viewport={"width": 1400, "height": 900},
         **options,
     )
+
+
+def launch_browser(playwright, flags: list[str] | None = None):
+    """Debian's Chromium, headless, as one browser for several tests (``new_context()`` gives
+    each its own fresh storage)."""
+    return playwright.chromium.launch(executable_path=CHROMIUM, args=flags or FLAGS, headless=True)

@@ -20,7 +20,7 @@ import imageio.v3 as iio
 import numpy as np
 import playwright.sync_api as sync_api
 import pytest
-from browser import CHROMIUM, launch
+from browser import CHROMIUM, launch_browser
 from measure import CELL_RGB
 from rigidint_app import build_app
 from rigidint_app.explorer import default_scene_name
@@ -47,12 +47,29 @@ def playwright():
         yield pw
 
 
+@pytest.fixture(scope="module")
+def chromium(playwright):
+    """One Chromium for the module (launching it was most of a short test's time); launched
+    again if a test left it disconnected."""
+    made = [launch_browser(playwright)]
+
+    def get():
+        if not made[-1].is_connected():
+            made.append(launch_browser(playwright))
+        return made[-1]
+
+    yield get
+    for b in made:
+        if b.is_connected():
+            b.close()
+
+
 @pytest.fixture
-def browser(playwright):
-    with tempfile.TemporaryDirectory() as tmp:
-        ctx = launch(playwright, tmp, accept_downloads=True)
-        yield ctx
-        ctx.close()
+def browser(chromium):
+    """A fresh context per test: its own storage, cookies and downloads, as a fresh profile."""
+    ctx = chromium().new_context(viewport={"width": 1400, "height": 900}, accept_downloads=True)
+    yield ctx
+    ctx.close()
 
 
 class Server:
