@@ -4,16 +4,18 @@ boundary option on the power geometry (docs/power.md)."""
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from rigidint.errors import RigidintError
+from rigidint.model import power_clip
 from rigidint.model.cells import _clip, particle_cells
 from rigidint.model.network import build_network
-from rigidint.model.pipeline import Pipeline, build, make_engine
-from rigidint.model.power import power_facets
+from rigidint.model.pipeline import Pipeline, build, make_engine, make_packing
+from rigidint.model.power import hull_facets, power_facets
 from rigidint.scene import default_scene, load_scene
 from rigidint.solve.assembly import kinematic_matrix, row_stiffness
 from rigidint.solve.engine import Engine
@@ -58,6 +60,14 @@ def patch_scene(values):
 CASES = [*packings(), ("lattice", LATTICE)]
 
 
+@functools.cache
+def patch_stages(label):
+    """(pipeline, specimen) of a case, built once for the identities (the pipeline's packing and
+    network stages) and the patch test (the specimen); the stages are frozen."""
+    pipe = Pipeline()
+    return pipe, pipe.specimen(patch_scene(dict(CASES)[label]))
+
+
 # -- the diagram's identities ------------------------------------------------------------------
 
 
@@ -81,9 +91,7 @@ def cell_sums(net, x):
 
 @pytest.mark.parametrize("label,values", CASES, ids=[c[0] for c in CASES])
 def test_cells_close_tile_the_specimen_and_facets_are_perpendicular(label, values):
-    sc = patch_scene(values)
-    pipe = Pipeline()
-    pipe.specimen(sc)
+    pipe, _ = patch_stages(label)
     p, net = pipe.packing, pipe.network
     assert p is not None and net is not None and net.edges is not None
     size = max(p.width, p.height)
@@ -174,6 +182,64 @@ def test_cells_equal_an_independent_clipping(seed):
             assert ((i, j) in pairs) == (length > 1e-9), (i, j, length)
 
 
+def assert_same_facets(x, w, width, height):
+    """The clipped cells (the compiled construction) against the lifted hull (qhull): the same
+    pairs in the same order, the same facets on the edges, centres and lengths to 1e-12."""
+    a, b = power_facets(x, w, width, height), hull_facets(x, w, width, height)
+    size = max(width, height)
+    assert np.array_equal(a.i, b.i) and np.array_equal(a.j, b.j)
+    assert np.array_equal(a.edge, b.edge) and np.array_equal(a.edge_disc, b.edge_disc)
+    for ea, eb in ((a.ends, b.ends), (a.edge_ends, b.edge_ends)):
+        assert np.abs(ea.mean(axis=1) - eb.mean(axis=1)).max() < 1e-12 * size
+        la = np.linalg.norm(ea[:, 1] - ea[:, 0], axis=1)
+        lb = np.linalg.norm(eb[:, 1] - eb[:, 0], axis=1)
+        assert np.abs(la - lb).max() < 1e-12 * size
+    assert np.abs(a.edge_ends - b.edge_ends).max() < 1e-12 * size  # same orientation
+    return a
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_clipped_cells_equal_the_lifted_hull_on_packings(seed):
+    for values in ({"particles.seed": seed}, {**FULLER, "particles.seed": seed}):
+        pk = make_packing(scene(**values))
+        R = 1.2 * pk.r
+        assert_same_facets(pk.x, R * R, pk.width, pk.height)
+
+
+def test_clipped_cells_equal_the_lifted_hull_on_a_lattice():
+    spec = build(load_scene(SCENES / LATTICE).with_values(**POWER))
+    p = spec.packing
+    R = spec.network.beta * p.r[: spec.n_generated]
+    f = assert_same_facets(p.x[: spec.n_generated], R * R, p.width, p.height)
+    assert len(f.i) > 0
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_clipped_cells_equal_the_lifted_hull_on_sparse_points_and_empty_cells(seed):
+    """Points far apart (neighbours far beyond any chord's reach) with weights from 0 to much
+    more than the spacing squared, so that many cells are empty: the search goes ring after
+    ring until no disc can cut the cell."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 400))
+    width, height = 10.0 * rng.uniform(0.2, 3.0), 10.0
+    x = rng.uniform([0, 0], [width, height], (n, 2))
+    spacing2 = width * height / n
+    w = rng.uniform(0, 1, n) ** 4 * spacing2 * rng.uniform(0.01, 20.0)
+    f = assert_same_facets(x, w, width, height)
+    if seed == 0:
+        assert len(np.unique(np.concatenate([f.i, f.j, f.edge_disc]))) < n  # some are empty
+
+
+def test_a_cell_beyond_the_clipping_buffer_falls_back_to_the_hull():
+    """A large disc inside a ring of more small discs than the clipping holds vertices."""
+    k = 2 * power_clip.MAXV
+    angle = np.linspace(0, 2 * np.pi, k, endpoint=False)
+    x = np.vstack([[5.0, 5.0], 5.0 + 3.0 * np.column_stack([np.cos(angle), np.sin(angle)])])
+    w = np.concatenate([[4.0], np.full(k, 0.01)])
+    f = assert_same_facets(x, w, 10.0, 10.0)
+    assert np.count_nonzero(f.i == 0) == k  # the big cell has a facet to every small disc
+
+
 def test_explorer_cells_are_the_power_cells():
     spec = build(scene(**PATCH))
     cells = particle_cells(spec)
@@ -201,7 +267,7 @@ def test_patch_test_is_exact(label, values):
     """power, length, G = E, top and bottom through boundary interfaces, sides free: the first
     event's secant stiffness is E t W / H, and the affine field is an equilibrium."""
     sc = patch_scene(values)
-    spec = build(sc)
+    spec = patch_stages(label)[1]
     p = spec.packing
     first = next(iter(make_engine(sc, spec).run()))
     assert first.P_peak / first.w == pytest.approx(
@@ -319,8 +385,9 @@ def test_chords_are_not_uniform():
 # -- everything else works with it -------------------------------------------------------------
 
 
-def compare(spec, stop, engine):
-    ref = list(Engine(spec, stop, "reference").run())
+def compare(spec, stop, engine, ref=None):
+    """The fast engine's events against the reference's (``ref``: those, already run)."""
+    ref = list(Engine(spec, stop, "reference").run()) if ref is None else ref
     fast = list(Engine(spec, stop, engine).run())
     assert len(ref) == len(fast) > 0
     for a, b in zip(ref, fast, strict=True):
@@ -342,8 +409,23 @@ def compare(spec, stop, engine):
     ],
     ids=["particles", "interfaces", "gap", "fuller"],
 )
-def test_fast_engines_equal_the_reference_event_by_event(values, engine):
-    compare(build(scene(**values)), StopRules(max_events=120), engine)
+def test_fast_engines_equal_the_reference_event_by_event(values, engine, reference_runs):
+    # the reference runs once per scene for every fast engine
+    key = repr(sorted(values.items()))
+    if key not in reference_runs:
+        spec = build(scene(**values))
+        reference_runs[key] = spec, list(Engine(spec, STOP_120, "reference").run())
+    spec, ref = reference_runs[key]
+    compare(spec, STOP_120, engine, ref)
+
+
+STOP_120 = StopRules(max_events=120)
+
+
+@pytest.fixture(scope="module")
+def reference_runs():
+    """(specimen, reference events) by scene values, shared by the fast engines' tests."""
+    return {}
 
 
 def test_compiled_force_pass_equals_the_sparse_one_off_the_center_line():
@@ -538,6 +620,16 @@ def test_geometry_study_variants():
         assert v.get("specimen.boundary") == "interfaces"
         assert v.get("specimen.bonded_layer") == 1.6  # 1 d_max of the paper's gradation
     assert g.get("interfaces.geometry") == "chords"
+
+
+def test_geometry_speed_command_times_both_geometries_alternating(capsys):
+    from rigidint.studies.geometry import main
+
+    assert main(["speed", "2", "6"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].endswith(" discs") and int(lines[0].split()[0]) > 20
+    assert [ln.split(":")[0] for ln in lines[1:]] == ["pair 1", "pair 2"]
+    assert all("chords" in ln and "power" in ln and "load" in ln for ln in lines[1:])
 
 
 def test_bench_takes_the_geometry_and_refuses_a_bad_one_in_one_line(capsys):
