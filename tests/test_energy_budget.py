@@ -53,3 +53,28 @@ def test_tiling_ratio_of_the_triangular_lattice_is_sqrt3_A_over_d(beta):
     assert energy.tiling_ratio(spec) == pytest.approx(want, rel=0.03)
     if beta == 1.27:
         assert energy.tiling_ratio(spec) == pytest.approx(1.0, rel=0.03)
+
+
+def test_boundary_and_regularized_shares_are_their_interfaces_teeth():
+    """The budget's "boundary" part is the tooth energy of the interfaces within NEAR_GRIP of the
+    largest disc's diameter from a grip, its "regularized" part that of the one-tooth (too
+    brittle) interfaces; a small G_F makes some too brittle, the brittle law has none."""
+    over = {"interfaces.G_F": 0.0005, "run.max_events": 400}
+    sim = rigidint.Simulation(rigidint.load_scene("tension_softening", over))
+    sim.run()
+    eng, spec = sim.engine, sim.specimen
+    b = energy.budget(eng)
+    e = energy.tooth_energy(eng)
+    d = 2 * float(spec.packing.r[: spec.n_discs].max())
+    g = fpz.grip_distance(spec, spec.network.c[spec.network_id]) < energy.NEAR_GRIP * d
+    assert b.near_grip == float(e[g].sum()) and b.near_grip < b.teeth
+    one = (eng.law.n_teeth == 1) & np.isfinite(spec.strength)
+    assert one.any() and eng.law.brittle == int(one.sum())
+    assert b.regularized == float(e[one].sum()) and 0 < b.regularized < b.teeth
+    shares = b.shares(0.0005)
+    assert shares["regularized"] == pytest.approx(b.regularized / (0.0005 * b.ligament))
+    brittle = rigidint.Simulation(
+        rigidint.load_scene("tension_softening", {"interfaces.softening": "brittle"})
+    )
+    brittle.run()
+    assert energy.budget(brittle.engine).regularized == 0.0

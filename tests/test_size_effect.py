@@ -72,9 +72,23 @@ def test_chi2_fits_tell_the_law_that_made_the_means():
     assert fits["Bazant"].chi2 < 1e-12 and fits["Bazant"].p == pytest.approx(1.0)
     assert fits["Bazant"].params == pytest.approx((300.0, 20.0), rel=1e-8)
     assert fits["no size effect"].p < 1e-6 and fits["straight line"].chi2 > 1.0
-    assert [f.dof for f in fits.values()] == [4, 4, 4, 5]
+    assert [f.dof for f in fits.values()] == [4, 4, 4, 4, 5]
     line = 300.0 - 2.0 * D
     fits = {f.name.split(":")[0]: f for f in size_effect.chi2_fits(D, line, np.full(6, 3.0))}
     assert fits["straight line"].chi2 < 1e-12 and fits["Bazant"].chi2 > fits["straight line"].chi2
     with pytest.raises(RigidintError, match="standard error"):
         size_effect.chi2_fits(D, line, np.full(6, np.nan))
+
+
+def test_carpinteri_law_is_told_from_bazants_and_the_figure_is_drawn(tmp_path):
+    """Means on Carpinteri's multifractal law (errors 1 %) are fit by it exactly and refuse
+    Bazant's; the figure is a PNG file."""
+    D = np.array([4.0, 8.0, 12.0, 16.0, 32.0, 64.0])
+    mfsl = 300.0 * np.sqrt(1 + 5.0 / D)
+    fits = {f.name.split(":")[0]: f for f in size_effect.chi2_fits(D, mfsl, 0.01 * mfsl)}
+    assert fits["Carpinteri MFSL"].chi2 < 1e-12
+    assert fits["Carpinteri MFSL"].params == pytest.approx((300.0, 5.0), rel=1e-6)
+    assert fits["Bazant"].p < 1e-6
+    f = size_effect.fit(np.repeat(D, 2), np.repeat(mfsl, 2) * np.tile([0.99, 1.01], 6), 1300.0)
+    size_effect.figure(f, tmp_path / "se.png")
+    assert (tmp_path / "se.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -33,8 +33,9 @@ from scipy.sparse.csgraph import maximum_flow
 
 from ..model.specimen import Specimen
 from ..solve.engine import Engine
-from .fpz import cracks_to_separate
+from .fpz import cracks_to_separate, grip_distance
 
+NEAR_GRIP = 2.0  # d_max: "the boundary": interfaces this close to a loaded or supported region
 MAX_INTACT = 16  # intact interfaces a crack path may cross (hinges of a separated specimen)
 SCALE = 2**20  # int32 capacities for the max-flow: energies as multiples of (total / SCALE)
 
@@ -51,6 +52,9 @@ class EnergyBudget:
     path_interfaces: int
     damaged: int  # interfaces that passed at least one tooth
     tiling: float = float("nan")  # the network's tiling ratio (tiling_ratio)
+    near_grip: float = 0.0  # the teeth of the interfaces within NEAR_GRIP d_max of a grip
+    regularized: float = 0.0  # the teeth of the too brittle interfaces (one tooth, strength
+    # sqrt(2 G_F A t k_n): docs/mechanics.md, section 1)
 
     @property
     def off_path(self) -> float:
@@ -74,6 +78,8 @@ class EnergyBudget:
             "redistribution": self.redistribution * s,
             "tortuosity": self.tortuosity,
             "tiling": self.tiling,
+            "near_grip": self.near_grip * s,
+            "regularized": self.regularized * s,
         }
 
 
@@ -159,6 +165,12 @@ def budget(eng: Engine) -> EnergyBudget:
     area = spec.network.A[spec.network_id] * spec.thickness
     lig = (spec.packing.width - spec.notch.depth) * spec.thickness
     released = eng.history[-1].energy_released if eng.history else 0.0
+    c = spec.network.c[spec.network_id]
+    d_max = 2 * float(spec.packing.r[: spec.n_discs if spec.n_discs >= 0 else None].max())
+    grip = grip_distance(spec, c) < NEAR_GRIP * d_max
+    teeth = getattr(eng.law, "n_teeth", None)
+    soft = teeth is not None and int(np.max(teeth, initial=1)) > 1
+    reg = (teeth == 1) & np.isfinite(spec.strength) if soft else np.zeros(spec.m, bool)
     return EnergyBudget(
         released=float(released),
         teeth=float(e.sum()),
@@ -168,4 +180,6 @@ def budget(eng: Engine) -> EnergyBudget:
         path_interfaces=int(on.sum()),
         damaged=int(damaged.sum()),
         tiling=tiling_ratio(spec),
+        near_grip=float(e[grip].sum()),
+        regularized=float(e[reg].sum()),
     )

@@ -16,8 +16,10 @@ from __future__ import annotations
 import argparse
 import csv
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -136,7 +138,7 @@ class Chi2Fit:
 
 
 #: the laws compared with Bazant's: name -> (model(D, *params), start(D, sigma))
-LAWS = {
+LAWS: dict[str, tuple[Callable[..., Any], Callable[..., Any]]] = {
     "Bazant: s0 / sqrt(1 + D / D0)": (
         lambda D, s0, D0: s0 / np.sqrt(1 + D / D0),
         lambda D, s: (float(s.max()) * 1.2, float(np.median(D))),
@@ -148,6 +150,11 @@ LAWS = {
     "power law: A D^-m": (
         lambda D, A, m: A * D ** (-m),
         lambda D, s: (float(s[0] * D[0] ** 0.2), 0.2),
+    ),
+    # Carpinteri's multifractal scaling law (MFSL): sigma_N = f_t sqrt(1 + l_ch / D)
+    "Carpinteri MFSL: ft sqrt(1 + lch / D)": (
+        lambda D, ft, lch: ft * np.sqrt(1 + np.abs(lch) / D),
+        lambda D, s: (float(s.min()) * 0.8, float(np.median(D))),
     ),
     "no size effect: s0": (
         lambda D, s0: s0 + 0 * D,
@@ -217,6 +224,35 @@ def lattice_constants(scene: str, D: float, seeds: list[int]) -> LatticeConstant
     return LatticeConstants(float(np.mean(E)), float(np.mean(ft)), float(np.mean(G)))
 
 
+def figure(f: SizeEffectFit, path: Path, title: str = "") -> None:
+    """log-log sigma_N against D: the means with their standard errors as error bars, and each
+    law of LAWS fitted against them (chi2_fits), written to ``path`` (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fits = chi2_fits(f.D, f.sigma, f.sem)
+    fig, ax = plt.subplots(figsize=(6.4, 4.4), dpi=110)
+    ax.errorbar(f.D, f.sigma, yerr=f.sem, fmt="ko", capsize=3, label="mean ± s.e.")
+    Dd = np.geomspace(f.D.min() * 0.8, f.D.max() * 1.25, 200)
+    for c, (name, (model, _)) in zip(fits, LAWS.items(), strict=True):
+        ax.plot(
+            Dd,
+            model(Dd, *c.params),
+            label=f"{name.split(':')[0]}: chi2 {c.chi2:.1f}/{c.dof}, p {c.p:.2g}",
+        )
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("D (in)")
+    ax.set_ylabel("sigma_N = P_peak / (D t) (psi)")
+    ax.set_title(title or f"size effect, n = {', '.join(str(int(k)) for k in f.n)} a size")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m rigidint.studies.size_effect")
     ap.add_argument("out", help="a sweep's output folder (holds results.csv)")
@@ -225,6 +261,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--constants", metavar="SCENE", help="measure the lattice's E, f_t, G_F, l_ch on SCENE"
     )
+    ap.add_argument("--figure", metavar="PNG", help="also draw the means, error bars and fits")
     a = ap.parse_args(argv)
     try:
         if a.constants:
@@ -233,7 +270,10 @@ def main(argv: list[str] | None = None) -> int:
                 f"lattice (D = 16 in, seeds 0-4): E = {c.E:.4g} psi, f_t = {c.ft:.4g} psi, "
                 f"G_F = {c.G_F:.4g} lbf/in, l_ch = {c.l_ch:.3g} in"
             )
-        print(report(fit(*sweep_rows(Path(a.out), a.size), a.ft)))
+        f = fit(*sweep_rows(Path(a.out), a.size), a.ft)
+        print(report(f))
+        if a.figure:
+            figure(f, Path(a.figure))
         print(bands(Path(a.out), a.size))
     except RigidintError as e:
         print(f"error: {e}", file=sys.stderr)
