@@ -228,6 +228,7 @@ def figure(f: SizeEffectFit, path: Path, title: str = "") -> None:
     """log-log sigma_N against D: the means with their standard errors as error bars, and each
     law of LAWS fitted against them (chi2_fits), written to ``path`` (PNG)."""
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -244,6 +245,10 @@ def figure(f: SizeEffectFit, path: Path, title: str = "") -> None:
         )
     ax.set_xscale("log")
     ax.set_yscale("log")
+    ax.set_xticks(f.D, [f"{d:g}" for d in f.D], minor=False)
+    ax.xaxis.set_minor_locator(matplotlib.ticker.NullLocator())
+    ax.yaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
+    ax.yaxis.set_minor_formatter(matplotlib.ticker.ScalarFormatter())
     ax.set_xlabel("D (in)")
     ax.set_ylabel("sigma_N = P_peak / (D t) (psi)")
     ax.set_title(title or f"size effect, n = {', '.join(str(int(k)) for k in f.n)} a size")
@@ -262,6 +267,9 @@ def main(argv: list[str] | None = None) -> int:
         "--constants", metavar="SCENE", help="measure the lattice's E, f_t, G_F, l_ch on SCENE"
     )
     ap.add_argument("--figure", metavar="PNG", help="also draw the means, error bars and fits")
+    ap.add_argument(
+        "--sizes", metavar="LO:HI", default="", help="fit only the sizes D with LO <= D <= HI (in)"
+    )
     a = ap.parse_args(argv)
     try:
         if a.constants:
@@ -270,7 +278,17 @@ def main(argv: list[str] | None = None) -> int:
                 f"lattice (D = 16 in, seeds 0-4): E = {c.E:.4g} psi, f_t = {c.ft:.4g} psi, "
                 f"G_F = {c.G_F:.4g} lbf/in, l_ch = {c.l_ch:.3g} in"
             )
-        f = fit(*sweep_rows(Path(a.out), a.size), a.ft)
+        D, sigma = sweep_rows(Path(a.out), a.size)
+        if a.sizes:
+            lo, _, hi = a.sizes.partition(":")
+            try:
+                keep = (D >= float(lo or "-inf")) & (D <= float(hi or "inf"))
+            except ValueError:
+                raise RigidintError(
+                    f"--sizes: LO:HI in inches, e.g. 8:64, got {a.sizes!r}"
+                ) from None
+            D, sigma = D[keep], sigma[keep]
+        f = fit(D, sigma, a.ft)
         print(report(f))
         if a.figure:
             figure(f, Path(a.figure))

@@ -5,7 +5,8 @@ on each seed and prints, per seed, the first crack's distance to the notch tip a
 crack's distance to a grip (both in d_max), and the gap h of the first crack's interface over the
 median gap of the specimen; then the held-out numbers of docs/validation.md: the count of seeds
 whose first crack is within 2 d_max of the tip, and of seeds with no crack within 2 d_max of a
-grip (each with its count of seeds), and the means with their standard errors.
+grip, over the whole run (every event to the stop rule) and over the events up to the peak load
+(each with its count of seeds), and the means with their standard errors.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ class TipRun:
     first_tip_dmax: float  # the first event's nearest crack to the notch tip / d_max
     grip_min_dmax: float  # the nearest cracked interface to a loaded or supported region / d_max
     grip_share2: float  # cracked interfaces within GRIP_CLEAR d_max of a grip, over all cracked
+    grip_min_peak_dmax: float  # the same nearest crack, over the events up to the peak load
     first_gap_over_median: float  # h of the first crack's interface / median h of the specimen
     P_peak: float  # lbf
 
@@ -44,7 +46,13 @@ class TipRun:
 
     @property
     def grips_clear(self) -> bool:
+        """No crack within GRIP_CLEAR d_max of a grip over the whole run (to its stop)."""
         return self.grip_min_dmax >= GRIP_CLEAR
+
+    @property
+    def grips_clear_to_peak(self) -> bool:
+        """The same over the events up to the peak load (the event of the largest P_peak)."""
+        return self.grip_min_peak_dmax >= GRIP_CLEAR
 
 
 def tip_run(scene: Any, seed: int) -> TipRun:
@@ -62,11 +70,15 @@ def tip_run(scene: Any, seed: int) -> TipRun:
     dist_tip = np.hypot(*(c[first] - tip).T)
     g = grip_distance(spec, c[cracked]) / d_max
     nearest = first[int(np.argmin(dist_tip))]
+    k_peak = int(np.argmax([ev.P_peak for ev in hist]))  # the first event at the peak load
+    to_peak = sorted({int(i) for ev in hist[: k_peak + 1] for i in ev.cracked})
+    g_peak = grip_distance(spec, c[to_peak]) / d_max
     return TipRun(
         seed=int(seed),
         first_tip_dmax=float(dist_tip.min() / d_max),
         grip_min_dmax=float(g.min()) if len(g) else math.inf,
         grip_share2=float(np.mean(g < GRIP_CLEAR)) if len(g) else 0.0,
+        grip_min_peak_dmax=float(g_peak.min()) if len(g_peak) else math.inf,
         first_gap_over_median=float(h[nearest] / np.median(h)),
         P_peak=float(sim.engine.peak[0]),
     )
@@ -77,9 +89,11 @@ def summary(runs: list[TipRun]) -> list[str]:
     n = len(runs)
     tip = sum(r.at_tip for r in runs)
     clear = sum(r.grips_clear for r in runs)
+    clear_peak = sum(r.grips_clear_to_peak for r in runs)
     return [
         f"first crack within {NEAR_TIP:g} d_max of the notch tip: {tip}/{n} seeds",
-        f"no crack within {GRIP_CLEAR:g} d_max of a grip: {clear}/{n} seeds",
+        f"no crack within {GRIP_CLEAR:g} d_max of a grip (the whole run): {clear}/{n} seeds",
+        f"no crack within {GRIP_CLEAR:g} d_max of a grip up to the peak: {clear_peak}/{n} seeds",
         "first crack to tip / d_max: " + fmt(*mean_se([r.first_tip_dmax for r in runs])),
         "nearest crack to a grip / d_max: " + fmt(*mean_se([r.grip_min_dmax for r in runs])),
         f"share of cracks within {GRIP_CLEAR:g} d_max of a grip: "
