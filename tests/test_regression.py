@@ -157,6 +157,20 @@ PINS = {
         W_f=0.07703731846912028,
         stop="w_max",
     ),
+    # the successor of paper1987_grips for the crack band (24 in high, cracked shear dropped)
+    "crack_band": dict(
+        generated=264,
+        kept=263,
+        interfaces=597,
+        cut_by_notch=6,
+        events=17,
+        cracked=17,
+        left=1,
+        P_peak=797.4334702974876,
+        w_peak=0.0001328626254521827,
+        W_f=0.011640823911475766,
+        stop="w_max",
+    ),
     "tension_unnotched": dict(
         generated=264,
         kept=262,
