@@ -81,10 +81,12 @@ STIFFNESSES = ("gap", "length")
 @dataclass(frozen=True)
 class Support:
     """Boundary condition on a region: an edge (particles whose influence circle crosses it) or a
-    box [x0, y0, x1, y1] (particles whose centers lie inside). Each component u_x, u_y, omega is
-    free, fixed (0), or prescribed to +w ("load") or -w ("-load"); P is the sum of the reactions
-    on the loaded components, each times its sign. ``anchor`` fixes u_x of the region's leftmost
-    kept particle (removes the rigid-body mode)."""
+    box [x0, y0, x1, y1] (particles whose centers lie inside; in 3D through the depth, and the
+    faces "front", "back" too). Each component u_x, u_y, omega (3D: u_z too, and ``rotation``
+    for all three rotations) is free, fixed (0), or prescribed to +w ("load") or -w ("-load");
+    P is the sum of the reactions on the loaded components, each times its sign. ``anchor``
+    fixes u_x (3D: u_x and u_z) of the region's leftmost kept particle (removes the rigid-body
+    mode)."""
 
     region: str | tuple[float, float, float, float] = "bottom"
     ux: str = FREE

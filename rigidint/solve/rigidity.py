@@ -1,9 +1,10 @@
 """Which particles lose their last load path, decided from the crack state (never the solver).
 
 A particle is loose when its intact constraint rows (2 per uncracked interface, 1 per cracked one,
-1 per prescribed displacement) no longer fix its 3 DOFs (rank below 3) and are independent (rank
-equal to their count): then its equilibrium forces every one of those rows to carry zero force, so
-it leaves the system with its interfaces, which may loosen its neighbors in turn. Dependent rows
+1 per prescribed displacement; in 3D 3 and 2 per facet) no longer fix its 3 DOFs (3D: 6; rank
+below that) and are independent (rank equal to their count): then its equilibrium forces every
+one of those rows to carry zero force, so it leaves the system with its interfaces, which may
+loosen its neighbors in turn. Dependent rows
 of rank below 3 (e.g. the top disc of a straight vertical chain) form a mechanism that can still
 carry load: such a particle stays, and the solver pins the mechanism mode (mechanisms.py).
 A cluster cut off from the supports (no path through interfaces to both a
