@@ -520,6 +520,10 @@ def _check_dimension(v: dict[str, Any]) -> None:
     dim = s["dimension"]
     if dim not in (2, 3):
         raise RigidintError(f"specimen.dimension: must be 2 or 3, got {dim}")
+    if not (math.isfinite(s["depth"]) and 0 <= s["depth"] <= MAX_LENGTH):
+        raise RigidintError(
+            f"specimen.depth: must be in [0, {MAX_LENGTH:g}] in (read in 3D), got {s['depth']:g}"
+        )
     if dim == 2:  # a depth is read only in 3D
         for k, e in enumerate(v["supports"]):
             if e["region"] in ("front", "back"):
