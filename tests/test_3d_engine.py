@@ -152,3 +152,20 @@ def test_a_sphere_on_two_facets_is_held_and_on_one_it_leaves():
     # every facet but one gone: 3 rows (or 2 cracked) cannot fix 6 DOFs
     gone[es[1:]] = True
     assert p in rig.loose(np.array([p]), active, none, gone, anchors)
+
+
+@pytest.mark.parametrize("seed", [100, 101])
+def test_patch_test_on_power_facets(seed):
+    """geom3d's power cells of a packed prism, "length", G = E, boundary facets on the loaded
+    faces: a uniform strain is the exact solution, P/w = E W D / H (docs/model3d.md)."""
+    from rigidint.model.gradation import Gradation
+    from rigidint.model.network import build_network
+    from rigidint.model.packing3d import pack_spheres
+
+    p = pack_spheres(3.0, 4.0, 2.0, Gradation("fuller", 0.3, 0.9, 0.5, None), seed)
+    spec = build_specimen(
+        p, build_network(p, 1.2, "power"), Material(E=2e6, G=2e6), Notch(0),
+        stiffness="length", boundary="interfaces",
+    )  # fmt: skip
+    assert spec.n_kept == p.n > 100
+    assert Engine(spec).P0 == pytest.approx(2e6 * 3.0 * 2.0 / 4.0, rel=1e-9)
