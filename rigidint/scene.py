@@ -166,6 +166,17 @@ def _split_key(dotted: Any, where: str = "--set") -> tuple[str, str]:
     return t, key
 
 
+def two_dimensional(scene: Scene, command: str) -> Scene:
+    """``scene``, or one line where ``command`` (report, sweep: their measures read discs) is
+    given a 3D scene."""
+    if scene["specimen"]["dimension"] == 3:
+        raise RigidintError(
+            f"specimen.dimension: {command} measures 2D specimens only; `rigidint run` writes a "
+            "3D scene's outputs (events, interfaces and particles with z, ParaView)"
+        )
+    return scene
+
+
 def default_scene() -> Scene:
     return Scene(values=_validate({}, Path.cwd()))
 
@@ -509,6 +520,10 @@ def _check_dimension(v: dict[str, Any]) -> None:
     dim = s["dimension"]
     if dim not in (2, 3):
         raise RigidintError(f"specimen.dimension: must be 2 or 3, got {dim}")
+    if not (math.isfinite(s["depth"]) and 0 <= s["depth"] <= MAX_LENGTH):
+        raise RigidintError(
+            f"specimen.depth: must be in [0, {MAX_LENGTH:g}] in (read in 3D), got {s['depth']:g}"
+        )
     if dim == 2:  # a depth is read only in 3D
         for k, e in enumerate(v["supports"]):
             if e["region"] in ("front", "back"):
