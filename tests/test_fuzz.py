@@ -33,7 +33,7 @@ from rigidint.io.particles import read_particles
 from rigidint.model.gradation import Gradation
 from rigidint.model.packing import pack
 from rigidint.model.pipeline import Pipeline
-from rigidint.scene import SCHEMA, gallery, gallery_dir
+from rigidint.scene import MIN_DIAMETER, SCHEMA, gallery, gallery_dir
 from rigidint.solve.guard import check_resources
 
 GALLERY = gallery_dir()
@@ -651,12 +651,68 @@ def check_blank_lines(case, tmp: Path) -> None:
     assert f" line {line}:" in err, (line, err)
 
 
+@st.composite
+def size_mismatch(draw):
+    """(scene, names, side): a specimen its gradation's discs cannot fit (a side smaller than the
+    largest disc, a d_max larger than the specimen) or a notch deeper than the specimen; the
+    parameters the line must name; the side whose "at least" size the line gives (or None)."""
+    kind = draw(st.sampled_from(["tiny height", "tiny width", "d_max too large", "deep notch"]))
+    paper = kind != "d_max too large" and draw(st.booleans())
+    d = 1.6 if paper else draw(st.floats(0.01, 3.0))
+    scene = json.loads(json.dumps(BASE))
+    sp, pa = scene["specimen"], scene["particles"]
+    sp["width"] = 8 * d
+    sp["height"] = 8 * d
+    if not paper:
+        pa.update(gradation="fuller", d_max=d, d_min=d / 3)
+    scene["notch"]["depth"] = 0.0
+    if kind == "deep notch":
+        sp["width"] = draw(st.sampled_from([8 * d, "auto"])) if paper else 8 * d
+        if sp["width"] == "auto":
+            scene["notch"]["depth"] = draw(st.floats(40.0, 1e3))
+        else:
+            scene["notch"]["depth"] = 8 * d * draw(st.floats(1.0, 100.0))
+        return scene, ("notch.depth",), None
+    side = "height" if kind != "tiny width" else "width"
+    if kind == "d_max too large":
+        pa["d_max"] = sp[side] * draw(st.floats(1.0, 30.0))
+        pa["d_min"] = min(pa["d_max"] / 3, sp[side] / 2)
+        other = "width" if side == "height" else "height"
+        sp[other] = max(sp[other], 1.1 * pa["d_max"])  # (only ``side`` is too small)
+    else:
+        sp[side] = max(MIN_DIAMETER, d * draw(st.floats(0.001, 1.0)))  # (below: refused alike)
+    if paper and side == "height" and draw(st.booleans()):
+        sp["width"] = "auto"  # (the paper's own specimen)
+    names = (f"specimen.{side}",) + (() if paper else ("particles.d_max",))
+    return scene, names, side
+
+
+def check_size_mismatch(case, tmp: Path) -> None:
+    scene, names, side = case
+    (tmp / "s.toml").write_text(toml(scene))
+    line = contract(["run", str(tmp / "s.toml")], tmp)
+    assert line.startswith(f"rigidint: error: {names[0]}: "), (scene, line)
+    assert all(n in line for n in names), (names, line)
+    if side is None:
+        return
+    # the size the line names fits the largest disc: packing with it gets past that check
+    at_least = float(line.split(f"specimen.{side} must be at least ")[1].split(" in")[0])
+    sp, pa = scene["specimen"], scene["particles"]
+    g = Gradation(pa["gradation"], pa.get("d_min", 0.4), pa.get("d_max", 1.6))
+    sides = {"width": sp["width"], "height": sp["height"]} | {side: at_least}
+    try:
+        pack(g, None if sides["width"] == "auto" else sides["width"], sides["height"], 0)
+    except RigidintError as e:
+        assert "too small" not in str(e), (at_least, e)
+
+
 CLASSES = {
     "nul": (nul_case(), check_nul),
     "odd names": (odd_names, check_odd_name),
     "huge ranges": (huge_range(), check_huge),
     "multi-line --set": (multiline_set(), check_multiline),
     "blank lines": (blank_lines_csv(), check_blank_lines),
+    "size mismatch": (size_mismatch(), check_size_mismatch),
 }
 CLASS_EXAMPLES = 20  # per class in CI, derandomized
 

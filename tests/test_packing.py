@@ -67,7 +67,7 @@ def test_impossible_requests_fail_fast_naming_the_parameter():
         pack(Gradation("fuller", 0.3, 1.0, 0.5, 0.4), 12.0, 8.0, 0)  # far less than dense
     with pytest.raises(RigidintError, match="d_max"):
         Gradation("fuller", 1.0, 0.5)
-    with pytest.raises(RigidintError, match="width/specimen.height"):
+    with pytest.raises(RigidintError, match="specimen.width: the discs do not fit.* about"):
         pack(Gradation(), 8.0, 8.0, 0)
     with pytest.raises(RigidintError, match="beta"):
         build_network(pack(Gradation(), None, 16.0, 0), 1.0)

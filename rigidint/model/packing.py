@@ -105,13 +105,12 @@ def pack(
     radii = gradation.radii(rng, (width or 0.0) * height)
     if len(radii) == 0:
         raise RigidintError("particles: the gradation gives no discs for this specimen")
-    if 2 * radii.max() * (1 + g_lo) > height or (
-        width is not None and 2 * radii.max() * (1 + g_lo) > width
-    ):
-        raise RigidintError(
-            f"particles: the largest disc (d = {2 * radii.max():.3g} in) does not fit in the "
-            f"specimen ({'auto' if width is None else f'{width:g}'} x {height:g} in)"
-        )
+    # the side the gradation's largest disc needs, whether or not this seed draws one that large
+    # (so that a size is refused for every seed or for none)
+    largest = max(gradation.largest_diameter, 2 * float(radii.max())) * (1 + g_lo)
+    for side, value in (("height", height), ("width", width)):
+        if value is not None and largest > value:
+            raise RigidintError(_too_small(side, value, gradation, g_lo))
     x, y, r = place_discs(radii, width, height, gap, rng)
     placed = len(r)
     fill = gradation.kind == "fuller" and gradation.aggregate_fraction is None
@@ -122,18 +121,7 @@ def pack(
     if gradation.kind == "fuller" and 0.0 < short <= FULL_SHORTFALL:
         fill = True
     if placed < len(radii) and not fill:
-        need = np.pi * np.sum(radii**2)
-        got = np.pi * np.sum(r**2)
-        what = (
-            "particles.aggregate_fraction"
-            if gradation.kind == "fuller"
-            else "specimen.width/specimen.height"
-        )
-        raise RigidintError(
-            f"{what}: the discs do not fit: {len(radii)} discs ({need:.4g} in^2) requested, only "
-            f"{placed} ({got:.4g} in^2) fit in the {width} x {height} in specimen at "
-            f"gap = {list(gap)}; lower the fraction or enlarge the specimen"
-        )
+        raise RigidintError(_too_many(gradation, radii, r, x, width, height, gap))
     if width is None:
         width = float(np.max(x + r * (1 + g_lo)))
     empty = width - float(np.max(x + r))
@@ -151,6 +139,67 @@ def pack(
         width=float(width),
         height=float(height),
         class_edges=gradation.class_edges(),
+    )
+
+
+def _up(x: float) -> str:
+    """``x`` rounded up to 3 significant digits: a size that is enough (at least ``x``)."""
+    return _round(x, math.ceil, 1)
+
+
+def _down(x: float) -> str:
+    """``x`` rounded down to 3 significant digits: a size that is small enough (at most ``x``)."""
+    return _round(x, math.floor, -1)
+
+
+def _round(x: float, to, step: int) -> str:
+    if not (math.isfinite(x) and x > 0):
+        return f"{x:g}"
+    e = math.floor(math.log10(x)) - 2
+    k = to(x / 10**e)
+    while (round(k * 10**e, -e) - x) * step < 0:  # (the rounding to decimals: one unit more)
+        k += step
+    return f"{round(k * 10**e, -e):g}"
+
+
+def _too_small(side: str, value: float, gradation: Gradation, g_lo: float) -> str:
+    """The message for a specimen side that the gradation's largest disc does not fit: it names
+    the side, and what would fit (the side, and for a Fuller gradation d_max)."""
+    d = gradation.largest_diameter
+    need = d * (1 + g_lo)  # (every disc keeps a gap of gap[0] times its radius to the walls)
+    text = (
+        f"specimen.{side}: {value:g} in is too small for the discs: the largest "
+        f"(d = {d:g} in, {gradation.kind} gradation) does not fit; specimen.{side} must be at "
+        f"least {_up(need)} in"
+    )
+    fit = value / (1 + g_lo)
+    if gradation.kind == "fuller" and fit > gradation.d_min:
+        text += f", or particles.d_max at most {_down(fit)} in"
+    elif gradation.kind == "fuller":
+        text += f" (or particles.d_max and particles.d_min below {_down(fit)} in)"
+    return text
+
+
+def _too_many(gradation, radii, r, x, width, height, gap) -> str:
+    """The message for a gradation whose discs do not all fit: a Fuller fraction names
+    particles.aggregate_fraction; fixed counts name the specimen's width (or height), with the
+    size that would hold them at the density the packing reached."""
+    need = np.pi * float(np.sum(radii**2))
+    got = np.pi * float(np.sum(r**2))
+    where = f"the {'auto' if width is None else f'{width:g}'} x {height:g} in specimen"
+    head = (
+        f"the discs do not fit: {len(radii)} discs ({need:.4g} in^2) requested, only {len(r)} "
+        f"({got:.4g} in^2) fit in {where} at gap = {list(gap)}"
+    )
+    if gradation.kind == "fuller":
+        return f"particles.aggregate_fraction: {head}; lower the fraction or enlarge the specimen"
+    # fixed counts: the area they need at the density reached where they were placed
+    used = float(np.max(x + r)) if len(r) else 0.0
+    density = got / (used * height) if used > 0 else 0.75
+    need_w = need / (max(density, 1e-3) * height)
+    return (
+        f"specimen.width: {head}; specimen.width must be about {_up(need_w)} in or more at this "
+        f'height (or "auto", as wide as the discs need)'
     )
 
 
