@@ -10,7 +10,18 @@ checked: status 128 + the signal (or 0 where it finished first), no traceback, a
   events.csv holds;
 - sweep: where its folder was made, results.csv is there and reads back with one well-formed
   row per line.
-One line per case on stdout, then a count of the failures; exit 1 if any.
+
+A signal can come before rigidint's first line has run: while the interpreter itself starts
+(tens of milliseconds on an idle machine, a second or more under load), nothing of rigidint can
+handle it, and it takes the default action (SIGTERM, SIGHUP: the process is killed by the
+signal, status -N here, 128 + N in a shell; SIGINT: Python's KeyboardInterrupt, in the site
+import a "Fatal Python error"). The child runs with ``-X importtime``, so its stderr tells whether
+rigidint's signal notes were in place (the import of ``rigidint.cli.signals`` done): a case
+signalled before is counted apart ("before rigidint started"), not as a pass and not as a
+failure of rigidint; any other case must meet the contract. The moments are fixed, so only
+the count of cases before start depends on the machine's load (printed with the counts).
+
+One line per case on stdout, then the counts; exit 1 if any case failed.
 """
 
 from __future__ import annotations
@@ -18,6 +29,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -69,10 +81,24 @@ def table_ok(out: Path) -> str:
     return "" if len(rows) == len(lines) else f"{len(lines) - len(rows)} malformed rows"
 
 
-def case(command: str, at: float, sig: int, work: Path) -> tuple[bool, str]:
+#: the module whose import ends with rigidint's signal notes in place (rigidint/__init__.py)
+NOTED = "rigidint.cli.signals"
+
+
+def started(err: str) -> bool:
+    """Whether ``-X importtime``'s lines in ``err`` show rigidint's signal notes in place."""
+    return any(
+        line.startswith("import time:") and line.rsplit("|", 1)[-1].strip() == NOTED
+        for line in err.splitlines()
+    )
+
+
+def case(command: str, at: float, sig: int, work: Path) -> tuple[str, str]:
+    """('ok' | 'FAIL' | 'early', what happened)."""
     out = work / "out"
+    argv = ["-X", "importtime", "-m", "rigidint", *COMMANDS[command], "--out", str(out)]
     proc = subprocess.Popen(
-        [sys.executable, "-m", "rigidint", *COMMANDS[command], "--out", str(out)],
+        [sys.executable, *argv],
         cwd=work,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -86,12 +112,20 @@ def case(command: str, at: float, sig: int, work: Path) -> tuple[bool, str]:
         _, err = proc.communicate(timeout=300)
     except subprocess.TimeoutExpired:
         proc.kill()
-        return False, "no exit within 300 s of the signal"
+        return "FAIL", "no exit within 300 s of the signal"
     rc = proc.returncode
+    if not finished and not started(err):
+        fatal = "Fatal Python error" in err  # (SIGINT in the site import: abort())
+        default = rc == -sig or (sig == signal.SIGINT and fatal and rc == -signal.SIGABRT)
+        what = f"before rigidint started: status {rc}" + (" (Fatal Python error)" if fatal else "")
+        if not default or out.exists():  # (nothing of rigidint ran: nothing can be written)
+            return "FAIL", what + ("" if default else ", not the default action")
+        return "early", what
     want = 0 if finished else 128 + sig
     problems = []
     if rc != want and not (rc == 0 and not finished):
         problems.append(f"status {rc}, not {want}")
+    err = "\n".join(x for x in err.splitlines() if not x.startswith("import time:"))
     if "Traceback" in err:
         problems.append("traceback")
     if command in ("run", "report"):
@@ -100,7 +134,7 @@ def case(command: str, at: float, sig: int, work: Path) -> tuple[bool, str]:
         problems.append(table_ok(out))
     why = "; ".join(p for p in problems if p)
     what = "finished first" if finished or rc == 0 else f"status {rc}"
-    return not why, why or what
+    return ("FAIL" if why else "ok"), why or what
 
 
 def main() -> int:
@@ -110,18 +144,23 @@ def main() -> int:
     ap.add_argument("--commands", default="run,report,sweep")
     a = ap.parse_args()
     moments = [a.until * k / (a.points - 1) for k in range(a.points)] if a.points > 1 else [0.0]
-    failed = total = 0
+    load = os.getloadavg()[0]
+    counts = {"ok": 0, "FAIL": 0, "early": 0}
     for command in a.commands.split(","):
         for k, at in enumerate(moments):
             sig = SIGNALS[k % len(SIGNALS)]
             with tempfile.TemporaryDirectory() as d:
-                ok, what = case(command, at, sig, Path(d))
-            total += 1
-            failed += not ok
+                verdict, what = case(command, at, sig, Path(d))
+            counts[verdict] += 1
             name = signal.Signals(sig).name
-            print(f"{command:6} {at:5.1f} s {name:7} {'ok ' if ok else 'FAIL'} {what}", flush=True)
-    print(f"{failed} of {total} cases failed")
-    return 1 if failed else 0
+            print(f"{command:6} {at:5.1f} s {name:7} {verdict:5} {what}", flush=True)
+    total = sum(counts.values())
+    print(
+        f"{counts['FAIL']} of {total} cases failed; {counts['ok']} met the contract, "
+        f"{counts['early']} were signalled before rigidint started (the default action); load "
+        f"{load:.1f} at the start, {os.getloadavg()[0]:.1f} at the end"
+    )
+    return 1 if counts["FAIL"] else 0
 
 
 if __name__ == "__main__":
