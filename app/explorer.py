@@ -106,32 +106,51 @@ def explorer_url(host: str, port: int, token: str | None = None) -> str:
 TRIM_AFTER_S = 2.0  # s after a session closed, the memory it freed goes back to the system
 _trim_lock = threading.Lock()
 _trim_timer: list[threading.Timer] = []
+_trim_waits: list[threading.Thread] = []  # closed sessions' workers, not yet ended
 
 
-def trim_memory() -> None:
+def trim_memory(worker: threading.Thread | None = None) -> None:
     """Collect the garbage and give the memory freed to the system (glibc's malloc_trim),
-    TRIM_AFTER_S from now, once for all the sessions closed meanwhile (their threads have ended
-    by then). A session's arrays are freed when its browser leaves, but glibc keeps the freed
-    pages of its 30-odd threads' arenas: 3,000 browsers that came and went left RSS 61-103 MiB
-    up with the same live objects (docs/security.md)."""
+    TRIM_AFTER_S from now, once for all the sessions closed meanwhile, and only once their
+    ``worker`` threads have ended (else TRIM_AFTER_S later again). A session's arrays are freed
+    when its browser leaves, but glibc keeps the freed pages of its threads' arenas: 3,000
+    browsers that came and went left RSS 61-103 MiB up with the same live objects
+    (docs/security.md)."""
 
     def trim() -> None:
         with _trim_lock:
             _trim_timer.clear()
+            _trim_waits[:] = [t for t in _trim_waits if t.is_alive()]
+            again = bool(_trim_waits)
+        if again:  # (a worker still building: its memory is not free yet)
+            schedule()
+            return
         gc.collect()  # (a closed session's viewer and panel hold each other: cycles)
         try:
             ctypes.CDLL(None).malloc_trim(0)
         except (OSError, AttributeError):  # (not glibc)
             pass
 
+    def schedule() -> None:
+        with _trim_lock:
+            if _trim_timer:
+                return
+            t = threading.Timer(TRIM_AFTER_S, trim)
+            t.daemon = True
+            t.name = "rigidint-trim"
+            _trim_timer.append(t)
+        t.start()
+
+    if worker is not None:
+        with _trim_lock:
+            _trim_waits.append(worker)
+    schedule()
+
+
+def trim_pending() -> bool:
+    """Whether a ``trim_memory`` is still to come."""
     with _trim_lock:
-        if _trim_timer:
-            return
-        t = threading.Timer(TRIM_AFTER_S, trim)
-        t.daemon = True
-        t.name = "rigidint-trim"
-        _trim_timer.append(t)
-    t.start()
+        return bool(_trim_timer)
 
 
 class App:
@@ -249,7 +268,7 @@ class App:
             viewer.close()
         if session is not None and self.mode == "private":
             session.close(timeout=0.0)
-            trim_memory()
+            trim_memory(session.worker)
 
     def attach(self, target) -> Viewer:
         """A viewer for ``target`` (a client, or the server itself in tests), on its own session

@@ -12,7 +12,8 @@ A websocket connection passes ``Gate.opened`` before viser reads its first frame
   page can make it connect; the token is what keeps such clients out.
 - **Token.** With a token, the websocket's query must carry it (``?token=...``; the page copies
   its own query there). A connection without it, or with another, is closed with a reason the
-  page shows as a form; it was sent nothing, and none of its frames was read.
+  page shows as a form; it was sent nothing, and none of its frames reached viser (those it
+  sent with its handshake are dropped: the frame check is in place before the close).
 
 Every frame of an accepted connection then passes ``Gate.frame`` before viser decodes it. It
 is dropped unless it decodes as one of the ``ACCEPTED`` messages, with the fields and types that
@@ -106,6 +107,10 @@ class Gate:
 
     # -- connections ---------------------------------------------------------------------------
     async def opened(self, client_id: int, connection) -> None:
+        # every frame passes ``frame`` from the start, a refused connection's too: frames it sent
+        # with its handshake are buffered, and viser's reader would still hand them to viser's
+        # handlers after the close below (a ShareUrlRequest without the token opened a tunnel)
+        compat.check_frames(connection, client_id, self.frame)
         address = _address(connection)
         try:
             refusal = self.refusal(connection)
@@ -126,7 +131,6 @@ class Gate:
         protocol = getattr(connection, "protocol", None)
         if protocol is not None and hasattr(protocol, "max_message_size"):
             protocol.max_message_size = MAX_FRAME  # (websockets: read per frame)
-        compat.check_frames(connection, client_id, self.frame)
 
     def closed(self, client_id: int) -> None:
         with self._lock:

@@ -45,11 +45,16 @@ _slots = threading.BoundedSemaphore(BUILD_SLOTS)
 
 
 def _slotted(method):
-    """``method``, run while holding one of the BUILD_SLOTS."""
+    """``method``, run while holding one of the BUILD_SLOTS; skipped (False) for a session that
+    was closed meanwhile: a browser that left while its session waited for a slot costs no
+    build (3,000 browsers that came and went in 4 minutes queued a build each, and under load
+    their threads and half-built simulations were still there minutes later)."""
 
     @functools.wraps(method)
     def run(self, *args, **kwargs):
         with _slots:
+            if self._stop:
+                return False
             return method(self, *args, **kwargs)
 
     return run
@@ -279,6 +284,11 @@ class Session:
 
     def redraw(self) -> None:
         self._command(_redraw=True)
+
+    @property
+    def worker(self) -> threading.Thread:
+        """The thread that steps and draws (it ends soon after ``close``)."""
+        return self._thread
 
     def close(self, timeout: float = 5.0) -> None:
         self._command(_stop=True)

@@ -384,3 +384,42 @@ def test_a_signal_at_any_moment_exits_128_plus_it_and_leaves_agreeing_files(
     assert proc.returncode in ((0,) if done else (128 + sig, 0)), err[-2000:]
     assert "Traceback" not in err
     _agree(out)
+
+
+def _grid():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "tools" / "signal_grid.py"
+    spec = importlib.util.spec_from_file_location("signal_grid", path)
+    assert spec is not None and spec.loader is not None
+    grid = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(grid)
+    return grid
+
+
+def test_the_grid_tells_a_signal_before_rigidint_started_from_one_after(tmp_path):
+    """tools/signal_grid.py counts a case apart only when ``-X importtime`` shows that rigidint's
+    signal notes were not in place: a command that ran has the line, an interpreter that never
+    imported rigidint has not; and a SIGTERM before the interpreter runs anything is the
+    default action (killed: -15), while one after the notes is rigidint's (143)."""
+    grid = _grid()
+    ran = subprocess.run(
+        [sys.executable, "-X", "importtime", "-m", "rigidint", "--version"],
+        capture_output=True,
+        text=True,
+    )
+    bare = subprocess.run(
+        [sys.executable, "-X", "importtime", "-c", "import signal"], capture_output=True, text=True
+    )
+    assert grid.started(ran.stderr) and not grid.started(bare.stderr)
+    proc = subprocess.Popen(
+        [sys.executable, "-X", "importtime", "-m", "rigidint", "run", "paper1987", "--out", "x"],
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+    )
+    proc.send_signal(signal.SIGTERM)  # (at once: long before the interpreter has started)
+    _, err = proc.communicate(timeout=60)
+    assert (proc.returncode, grid.started(err)) in ((-signal.SIGTERM, False), (143, True))
+    assert list(tmp_path.iterdir()) == []

@@ -7,6 +7,7 @@ that leaves before its viewer is built."""
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import logging
 import math
 import os
@@ -23,7 +24,7 @@ from helpers import wait_for
 from measure import camera_fields
 from rigidint_app import build_app, gate
 from rigidint_app._viser_compat import uuid_of
-from rigidint_app.explorer import TRIM_AFTER_S
+from rigidint_app.explorer import TRIM_AFTER_S, trim_pending
 from rigidint_app.page import make_server
 
 PROTO = f"viser-v{viser.__version__}"
@@ -196,6 +197,27 @@ def test_a_share_tunnel_or_an_upload_is_never_opened(explorer, monkeypatch):
     assert new["a message of 'FileTransferPart'"] == 20
 
 
+def test_a_refused_client_reaches_no_handler_with_what_it_sent_first(explorer, monkeypatch):
+    """Frames a client sends with its handshake are buffered before the gate closes it: they
+    must not reach viser's handlers either (a ShareUrlRequest without the token, sent at once,
+    opened the tunnel in 4 of 10 tries)."""
+    asked = []
+    monkeypatch.setattr(explorer.server, "request_share_url", lambda *a, **k: asked.append(1))
+
+    async def main():
+        for k in range(20):
+            ws = await connect(explorer.url(None if k % 2 else "wrong"))
+            with contextlib.suppress(websockets.ConnectionClosed):
+                await ws.send(enc({"type": "ShareUrlRequest"}))
+                await ws.send(enc({"type": "ShareUrlDisconnect"}))
+            assert await frames_until_closed(ws) == []
+            assert ws.close_code == 4401
+
+    asyncio.run(main())
+    time.sleep(0.5)
+    assert asked == []
+
+
 def malformed_frames() -> list[tuple[str, bytes | str]]:
     rng = random.Random(0)
     nan = camera(fov=math.nan)
@@ -311,12 +333,15 @@ def test_every_client_resource_goes_with_the_client(explorer):
 
     asyncio.run(cycles(10))  # warm-up: viser's thread pool grows to what it keeps
     assert wait_for(settled, 30)
-    time.sleep(TRIM_AFTER_S + 1.0)
+    assert wait_for(lambda: not workers() and not trim_pending(), 10 * TRIM_AFTER_S)
+    time.sleep(0.5)
     threads0, rss0, t0 = own_threads(), rss_mib(), time.monotonic()
     asyncio.run(cycles(SOAK))
     assert wait_for(settled, 60), (len(app.viewers), len(app.sessions), g.clients())
     assert wait_for(lambda: own_threads() <= threads0, 30), sorted(_own_names())
-    time.sleep(TRIM_AFTER_S + 1.0)  # (the freed memory goes back to the system by then)
+    # the freed memory goes back to the system once the closed sessions' threads have ended
+    assert wait_for(lambda: not trim_pending(), 10 * TRIM_AFTER_S)
+    time.sleep(0.5)
     rss1 = rss_mib()
     print(
         f"{SOAK} connect/disconnect cycles in {time.monotonic() - t0:.0f} s: RSS {rss0:.0f} -> "
@@ -339,6 +364,11 @@ def rss_mib() -> float:
         if line.startswith("VmRSS:"):
             return int(line.split()[1]) / 1024
     raise AssertionError("no VmRSS in /proc/self/status")
+
+
+def workers() -> list[str]:
+    """The sessions' worker threads still running."""
+    return [t.name for t in threading.enumerate() if t.name.startswith("rigidint-session")]
 
 
 def own_threads() -> int:

@@ -15,11 +15,12 @@ A signal can come before rigidint's first line has run: while the interpreter it
 (tens of milliseconds on an idle machine, a second or more under load), nothing of rigidint can
 handle it, and it takes the default action (SIGTERM, SIGHUP: the process is killed by the
 signal, status -N here, 128 + N in a shell; SIGINT: Python's KeyboardInterrupt, in the site
-import a "Fatal Python error"). The child runs with ``-X importtime``, so its stderr tells whether
-rigidint's signal notes were in place (the import of ``rigidint.cli.signals`` done): a case
-signalled before is counted apart ("before rigidint started"), not as a pass and not as a
-failure of rigidint; any other case must meet the contract. The moments are fixed, so only
-the count of cases before start depends on the machine's load (printed with the counts).
+import a "Fatal Python error" and status 1). The child runs with ``-X importtime``, so its
+stderr tells whether rigidint's signal notes were in place (the import of
+``rigidint.cli.signals`` done): a case signalled before is counted apart ("before rigidint
+started"), not as a pass and not as a failure of rigidint, if it shows that default action and
+wrote nothing; any other case must meet the contract. The moments are fixed, so only the count
+of cases before start depends on the machine's load (printed with the counts).
 
 One line per case on stdout, then the counts; exit 1 if any case failed.
 """
@@ -115,8 +116,8 @@ def case(command: str, at: float, sig: int, work: Path) -> tuple[str, str]:
         return "FAIL", "no exit within 300 s of the signal"
     rc = proc.returncode
     if not finished and not started(err):
-        fatal = "Fatal Python error" in err  # (SIGINT in the site import: abort())
-        default = rc == -sig or (sig == signal.SIGINT and fatal and rc == -signal.SIGABRT)
+        fatal = "Fatal Python error" in err  # (SIGINT in the site import: status 1)
+        default = rc == -sig or (sig == signal.SIGINT and fatal and rc == 1)
         what = f"before rigidint started: status {rc}" + (" (Fatal Python error)" if fatal else "")
         if not default or out.exists():  # (nothing of rigidint ran: nothing can be written)
             return "FAIL", what + ("" if default else ", not the default action")
