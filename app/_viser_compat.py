@@ -41,6 +41,7 @@ REQUIRED: tuple[tuple[str, str], ...] = (
     ("viser.GuiApi", "_websock_interface"),  # where a GUI's messages go (its browser)
     ("viser GUI handle", "_impl"),  # the control's state (a viser._gui_handles._GuiHandleState)
     ("viser._gui_handles._GuiHandleState", "uuid gui_api value props"),  # its fields
+    ("viser._icons", "svg_from_icon"),  # an icon's SVG, read from viser's zip and kept
 )
 
 #: connection hooks: ``opened(client_id, connection)`` runs (on viser's event loop) before viser
@@ -202,3 +203,17 @@ def set_received(handle: Any, value: Any) -> None:
 def received(handle: Any, default: Any) -> Any:
     """The value noted by ``set_received`` (``default``: none)."""
     return getattr(handle._impl, "received", default)
+
+
+def read_icon(icon: Any) -> None:
+    """Read ``icon``'s SVG into viser's own cache (``viser._icons.svg_from_icon``): the first
+    use of an icon reads viser's zip of 47,000 (rigidint_app.panel.warm_icons). An icon or a
+    module this viser lacks is left to the button, which reads it itself."""
+    try:
+        from viser._icons import svg_from_icon
+    except ImportError:
+        return
+    try:
+        svg_from_icon(icon)
+    except Exception:
+        pass

@@ -158,15 +158,8 @@ def warm_icons() -> None:
     """Read the buttons' icons once, before any browser comes: viser reads an icon from its
     zip of 47,000 icons the first time it is used (and keeps it), which took the first
     browser's panel 1.9 s at load 14 (11 icons, 0.3 s each; the panels after it take none)."""
-    try:
-        from viser._icons import svg_from_icon  # (viser 1.1; its own cache keeps them)
-    except ImportError:
-        return
     for icon in ICONS:
-        try:
-            svg_from_icon(icon)
-        except Exception:  # (an icon this viser does not have: the button reads it itself)
-            pass
+        _viser_compat.read_icon(icon)
 
 
 def show_value(handle, value: Any) -> None:

@@ -712,7 +712,9 @@ def test_no_more_than_build_slots_sessions_build_or_draw_at_once():
 
     lock, now, most, ran = threading.Lock(), [0], [0], []
 
-    class Worker:
+    class Worker:  # (a session that stays open: _slotted skips a closed one's work)
+        _stop = False
+
         @_slotted
         def build(self, k: int) -> int:
             with lock:

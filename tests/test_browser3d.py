@@ -17,7 +17,7 @@ import rigidint
 
 pytestmark = pytest.mark.browser
 
-playwright, browser = tb.playwright, tb.browser  # (the fixtures)
+playwright, chromium, browser = tb.playwright, tb.chromium, tb.browser  # (the fixtures)
 
 
 class Chords(s3.FakeSimulation):

@@ -9,6 +9,7 @@ over its first 100 events here and to its stop in the slow set.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 
@@ -276,7 +277,10 @@ def _measure(name: str, overrides: dict | None = None) -> dict:
 
 
 def test_every_gallery_scene_is_pinned():
-    assert set(PINS) == set(rigidint.scenes())
+    from test_3d_gallery import PINS as PINS3D  # (the 3D scenes, pinned on small variants there)
+
+    assert set(PINS) | {Path(k).stem for k in PINS3D} == set(rigidint.scenes())
+    assert not set(PINS) & {Path(k).stem for k in PINS3D}
 
 
 @pytest.mark.parametrize("name", sorted(PINS))

@@ -310,6 +310,9 @@ def test_every_client_resource_goes_with_the_client(explorer):
     ms (before viser has run the connect callback: the race that left a session per client)."""
     app, g = explorer.app, explorer.server.gate
     assert wait_for(lambda: not app.viewers and g.clients() == 0)
+    # (sessions that earlier tests in this process left open keep their threads: not this
+    # explorer's clients')
+    others = {t for t in threading.enumerate() if t.name.startswith("rigidint-session")}
 
     async def cycle(k: int) -> None:
         ws = await connect(explorer.url())
@@ -333,7 +336,7 @@ def test_every_client_resource_goes_with_the_client(explorer):
 
     asyncio.run(cycles(10))  # warm-up: viser's thread pool grows to what it keeps
     assert wait_for(settled, 30)
-    assert wait_for(lambda: not workers() and not trim_pending(), 10 * TRIM_AFTER_S)
+    assert wait_for(lambda: not workers(others) and not trim_pending(), 10 * TRIM_AFTER_S)
     time.sleep(0.5)
     threads0, rss0, t0 = own_threads(), rss_mib(), time.monotonic()
     asyncio.run(cycles(SOAK))
@@ -366,9 +369,13 @@ def rss_mib() -> float:
     raise AssertionError("no VmRSS in /proc/self/status")
 
 
-def workers() -> list[str]:
-    """The sessions' worker threads still running."""
-    return [t.name for t in threading.enumerate() if t.name.startswith("rigidint-session")]
+def workers(others: tuple | set = ()) -> list[str]:
+    """The sessions' worker threads still running (but ``others``)."""
+    return [
+        t.name
+        for t in threading.enumerate()
+        if t.name.startswith("rigidint-session") and t not in others
+    ]
 
 
 def own_threads() -> int:
