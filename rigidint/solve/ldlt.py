@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 from scipy.sparse import csc_matrix
 
-from .ordering import HAVE_CHOLMOD, fill_reducing
+from .ordering import HAVE_CHOLMOD, etree, fill_reducing
 
 # -- factorization ----------------------------------------------------------------------------
 
@@ -33,22 +33,7 @@ from .ordering import HAVE_CHOLMOD, fill_reducing
 def symbolic(n, Ap, Ai, P, Pinv):
     """(parent (n,), Lp (n+1,)) of P A P^T: the elimination tree and the column pointers of L.
     A (n, n) symmetric, CSC (Ap, Ai) with both triangles; P[k] is the row of A at position k."""
-    parent = np.empty(n, np.int64)
-    flag = np.empty(n, np.int64)
-    lnz = np.zeros(n, np.int64)
-    for k in range(n):
-        parent[k] = -1
-        flag[k] = k
-        kk = P[k]
-        for p in range(Ap[kk], Ap[kk + 1]):
-            i = Pinv[Ai[p]]
-            if i < k:
-                while flag[i] != k:
-                    if parent[i] == -1:
-                        parent[i] = k
-                    lnz[i] += 1
-                    flag[i] = k
-                    i = parent[i]
+    parent, lnz = etree(n, Ap, Ai, P, Pinv)
     Lp = np.zeros(n + 1, np.int64)
     for k in range(n):
         Lp[k + 1] = Lp[k] + lnz[k]

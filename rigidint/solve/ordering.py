@@ -157,8 +157,9 @@ def metis(g: csc_matrix | csr_matrix, seed: int | None = None, nseps: int = 1) -
 
 
 @njit(cache=True)
-def _etree(n, Ap, Ai, P, Pinv):
-    """(parent (n,), column counts of L below the diagonal (n,)) of P A P^T."""
+def etree(n, Ap, Ai, P, Pinv):
+    """(parent (n,), column counts of L below the diagonal (n,)) of P A P^T: the elimination
+    tree. A (n, n) symmetric, CSC (Ap, Ai) with both triangles; P[k] is the row of A at k."""
     parent = np.empty(n, np.int64)
     flag = np.empty(n, np.int64)
     lnz = np.zeros(n, np.int64)
@@ -183,7 +184,7 @@ def _tree(g: csc_matrix, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     P = np.ascontiguousarray(P, np.int64)
     Pinv = np.empty(n, np.int64)
     Pinv[P] = np.arange(n)
-    return _etree(n, g.indptr.astype(np.int64), g.indices.astype(np.int64), P, Pinv)
+    return etree(n, g.indptr.astype(np.int64), g.indices.astype(np.int64), P, Pinv)
 
 
 def fill(g: csc_matrix, P: np.ndarray) -> int:
