@@ -1,5 +1,7 @@
 """The fast engine equals the reference engine event by event."""
 
+import json
+
 import numpy as np
 import pytest
 from helpers import assert_same_events, lattice_specimen
@@ -169,6 +171,21 @@ def test_bench_rows_on_a_packing_with_mechanisms():
         # this packing softens 1e4-fold within 30 events: per event, the conditioning's limit
         # (P/w agrees to 1e-9 of P0: tests/test_validity.py)
         assert row["max_rel_err_P_peak"] < 1e-5
+
+
+def test_bench_runs_every_size_asked_for_in_its_order(tmp_path, monkeypatch):
+    """`rigidint bench --sizes 3k,3k-lowcoord` gives both rows, the built one after 3k (small
+    stand-ins for both; no 3D size asked for, none run)."""
+    from rigidint.studies import bench
+    from rigidint.studies.stress import low_coordination
+
+    monkeypatch.setattr(bench, "SIZES", [("3k", 1000, 5, 3)])
+    monkeypatch.setattr(bench, "BIG", [])
+    monkeypatch.setattr(bench, "BUILT", [("3k-lowcoord", lambda: low_coordination(500, 1), 5, 3)])
+    bench.run_benchmark(["3k", "3k-lowcoord"], tmp_path, repeat=1)
+    rows = json.loads((tmp_path / "bench.json").read_text())
+    assert [r["size"] for r in rows] == ["3k", "3k-lowcoord"]
+    assert "| 3k-lowcoord |" in (tmp_path / "bench.md").read_text()
 
 
 @pytest.mark.skipif("cholmod" not in FAST, reason="the breakdown times the cholmod engine")

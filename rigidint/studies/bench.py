@@ -452,13 +452,13 @@ def run_benchmark(
     for label, n, n_exact, n_ref in sizes:
         if label in wanted:
             done(bench_size(label, scene_of(generated_scene(n)), n_exact, n_ref, repeat))
-    for label, n, n_exact, n_ref in SIZES_3D:
-        if label in wanted:
-            done(bench_size(label, scene_of(generated_scene3d(n)), n_exact, n_ref, repeat))
         if label == "3k":
             for blabel, builder, b_exact, b_ref in BUILT:
                 if blabel in wanted:
                     done(bench_size(blabel, builder, b_exact, b_ref, repeat))
+    for label, n, n_exact, n_ref in SIZES_3D:
+        if label in wanted:
+            done(bench_size(label, scene_of(generated_scene3d(n)), n_exact, n_ref, repeat))
     large = large_runs() if big else []
     (out / "bench.json").write_text(
         json.dumps({"sizes": results, "large": large} if big else results, indent=2)
