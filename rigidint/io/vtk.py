@@ -121,12 +121,9 @@ class VtkWriter:
         """One state (an engine State) as a .vtu: ``vtk/state_KKKKK.vtu`` after event K's cracks
         (K = 0: the intact specimen at the first event's w), ``vtk/state_KKKKK_before.vtu``
         just before them (``before``); ``events``: the run's events (for ``crack_event``)."""
-        import meshio
-
         spec, N, m = self.spec, self.spec.packing.n, self.spec.m
         if spec.dim == 3:
             return self._write3d(state, events, before)
-        k = int(state.event)
         u = np.asarray(state.u, np.float64)
         opening, slip = relative_motion(spec, u)
         disp = np.zeros((N + 2 * m, 3))
@@ -136,25 +133,32 @@ class VtkWriter:
         r[:N] = spec.packing.r
         rot = np.zeros(N + 2 * m)
         rot[:N] = u[:, 2]
-        nan = np.full(N, np.nan)
+        return self._mesh(state, events, before, r, disp, rot, opening, slip, lambda v: [v])
+
+    def _mesh(self, state, events, before, r, disp, rot, opening, slip, blocks) -> Path:
+        """The .vtu of ``state``: the points' data as given, every cell's data (the particles'
+        vertices first, then the interfaces' cells in ``blocks(values)``' order)."""
+        import meshio
+
+        N, m, k = self.spec.packing.n, self.spec.m, int(state.event)
         upto = k - 1 if before else k
         first = crack_events([ev for ev in events if ev.index <= upto], m)
+        nan, none = np.full(N, np.nan), np.full(N, -1)
 
-        def both(particles, interfaces, dtype=np.float64) -> list[np.ndarray]:
-            return [np.asarray(particles, dtype), np.asarray(interfaces, dtype)]
+        def cells(particles, interfaces, dtype=np.float64) -> list[np.ndarray]:
+            return [np.asarray(particles, dtype), *blocks(np.asarray(interfaces, dtype))]
 
-        none = np.full(N, -1)
         cell_data = {
-            "kind": both(np.zeros(N), np.ones(m), np.int32),
-            "id": both(np.arange(N), np.arange(m), np.int32),
-            "active": both(state.active, ~state.gone, np.int32),
-            "Qn": both(nan, state.Qn),
-            "Qt": both(nan, state.Qt),
-            "ratio": both(nan, state.ratio),
-            "cracked": both(none, state.cracked, np.int32),
-            "crack_event": both(none, first, np.int32),
-            "opening": both(nan, opening),
-            "slip": both(nan, slip),
+            "kind": cells(np.zeros(N), np.ones(m), np.int32),
+            "id": cells(np.arange(N), np.arange(m), np.int32),
+            "active": cells(state.active, ~state.gone, np.int32),
+            "Qn": cells(nan, state.Qn),
+            "Qt": cells(nan, state.Qt),
+            "ratio": cells(nan, state.ratio),
+            "cracked": cells(none, state.cracked, np.int32),
+            "crack_event": cells(none, first, np.int32),
+            "opening": cells(nan, opening),
+            "slip": cells(nan, slip),
         }
         mesh = meshio.Mesh(
             self.points,
@@ -176,10 +180,7 @@ class VtkWriter:
         return path
 
     def _write3d(self, state, events: Sequence[Event], before: bool) -> Path:
-        import meshio
-
-        spec, N, m = self.spec, self.spec.packing.n, self.spec.m
-        k = int(state.event)
+        spec, N = self.spec, self.spec.packing.n
         u = np.asarray(state.u, np.float64)
         V = len(self.points)
         disp = np.zeros((V, 3))
@@ -192,34 +193,10 @@ class VtkWriter:
         r[:N] = spec.packing.r
         rot = np.zeros((V, 3))
         rot[:N] = u[:, 3:]
-        upto = k - 1 if before else k
-        first = crack_events([ev for ev in events if ev.index <= upto], m)
-        nan = np.full(N, np.nan)
-        none = np.full(N, -1)
-
-        def split(particles, interfaces, dtype=np.float64) -> list[np.ndarray]:
-            vals = np.asarray(interfaces, dtype)
-            return [np.asarray(particles, dtype)] + [vals[es] for es in self._order]
-
-        cell_data = {
-            "kind": split(np.zeros(N), np.ones(m), np.int32),
-            "id": split(np.arange(N), np.arange(m), np.int32),
-            "active": split(state.active, ~state.gone, np.int32),
-            "Qn": split(nan, state.Qn),
-            "Qt": split(nan, state.Qt),
-            "ratio": split(nan, state.ratio),
-            "cracked": split(none, state.cracked, np.int32),
-            "crack_event": split(none, first, np.int32),
-            "opening": split(nan, state.opening),
-            "slip": split(nan, state.slip),
-        }
-        mesh = meshio.Mesh(
-            self.points,
-            self.cells,
-            point_data={"r": r, "displacement": disp, "rotation": rot},
-            cell_data=cell_data,
-        )
-        return self._save(mesh, state, k, before)
+        return self._mesh(
+            state, events, before, r, disp, rot, state.opening, state.slip,
+            lambda v: [v[es] for es in self._order],
+        )  # fmt: skip
 
     def _end_motion(self, u: np.ndarray) -> np.ndarray:
         """(2m, 2) in: at each facet end, the mean of its two particles' rigid motions."""
