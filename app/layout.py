@@ -112,6 +112,15 @@ class Layout:
         """The uncovered fraction of the canvas' height (at least a fifth)."""
         return min(1.0, max(0.2, self.free / self.height))
 
+    def moved_from(self, old: Layout | None) -> bool:
+        """Whether the camera must be fitted again: a first report, a new window size, or a new
+        uncovered part."""
+        return (
+            old is None
+            or abs(old.top - self.top) > 1e-3
+            or (old.width, old.height) != (self.width, self.height)
+        )
+
 
 def parse_layout(value: object) -> Layout | None:
     """The report ``"w h free present presenter"``, or None for anything else."""

@@ -271,15 +271,7 @@ class View:
     def on_layout(self, layout: Layout) -> None:
         """The page reported its window: fit again when the free part changed."""
         old, self.layout = self.layout, layout
-        if (
-            old is None
-            or abs(old.top - layout.top) > 1e-3
-            or (old.width, old.height)
-            != (
-                layout.width,
-                layout.height,
-            )
-        ):
+        if layout.moved_from(old):
             before = self.world_px
             self.fit_camera()
             if abs(self.world_px - before) > WIDTH_TOLERANCE * before:

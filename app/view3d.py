@@ -210,15 +210,7 @@ class View3D:
 
     def on_layout(self, layout: Layout) -> None:
         old, self.layout = self.layout, layout
-        if (
-            old is None
-            or abs(old.top - layout.top) > 1e-3
-            or (old.width, old.height)
-            != (
-                layout.width,
-                layout.height,
-            )
-        ):
+        if layout.moved_from(old):
             self.fit_camera()
 
     def on_camera(self) -> None:
