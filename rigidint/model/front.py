@@ -120,8 +120,23 @@ def meet(xp, yp, rho_p, xq, yq, rho_q):
 
 
 @njit(cache=True)
-def _uniform(rng, lo, hi):
+def uniform(rng, lo, hi):
     return lo + (hi - lo) * rng.random()
+
+
+@njit(cache=True)
+def behind(ptr, start, total, placed, t, fill_slack, b, below):
+    """The size classes before ``b`` that have discs left and are at most ``fill_slack`` units
+    (sqrt(total) + 1) ahead of their share ``t`` of the placed amount, into ``below``, in
+    order: those that may fill a hole class ``b`` does not fit. Returns how many."""
+    n = 0
+    for c in range(b):
+        if ptr[c] < start[c + 1] and placed[c] - total[c] * t <= fill_slack * (
+            math.sqrt(total[c]) + 1
+        ):
+            below[n] = c
+            n += 1
+    return n
 
 
 def _preferred_numpy(remaining, total, placed, t, balance, u):
@@ -198,7 +213,7 @@ def _fits(p, rr, rng, ctx):
     xp, yp, rp = X[p], Y[p], R[p]
     reach = rp + 2 * rr * (1 + g_hi) + r_max * (1 + g_hi)
     m = gather(xp, yp, reach, head, nxt, ncx, ncy, cell, nb)
-    rho_p = rp + rr + _uniform(rng, g_lo, g_hi) * min(rr, rp)
+    rho_p = rp + rr + uniform(rng, g_lo, g_hi) * min(rr, rp)
     # circle-circle intersections: cand[0, :nc] the first of each pair, cand[1, :nc] the second
     nc = 0
     for a in range(m):
@@ -206,14 +221,14 @@ def _fits(p, rr, rng, ctx):
         if q == p:
             continue
         rq = R[q]
-        rho_q = rq + rr + _uniform(rng, g_lo, g_hi) * min(rr, rq)
+        rho_q = rq + rr + uniform(rng, g_lo, g_hi) * min(rr, rq)
         ok, x1, y1, x2, y2 = meet(xp, yp, rho_p, X[q], Y[q], rho_q)
         if not ok:
             continue
         cand[0, nc], cand[1, nc] = x1, y1
         cand[2, nc], cand[3, nc] = x2, y2
         nc += 1
-    wall = rr * (1 + _uniform(rng, g_lo, g_hi))
+    wall = rr * (1 + uniform(rng, g_lo, g_hi))
     lim = rr * (1 + g_lo) * (1 - 1e-12)
     found, bx, by = False, 0.0, 0.0
     # candidates in the oracle's order: first points, second points, then the walls'
@@ -284,7 +299,7 @@ def place(vals, start, area_total, W, H, g_lo, g_hi, balance, fill_slack, margin
         area_placed += rr * rr
         left -= 1
         if first:
-            g0 = 1 + _uniform(rng, g_lo, g_hi)
+            g0 = 1 + uniform(rng, g_lo, g_hi)
             px, py = rr * g0, rr * g0
             first = False
         X[n_placed], Y[n_placed], R[n_placed] = px, py, rr
@@ -311,13 +326,7 @@ def place(vals, start, area_total, W, H, g_lo, g_hi, balance, fill_slack, margin
             if ok:
                 break
             t = area_placed / area_total
-            nbelow = 0
-            for c in range(b):
-                if ptr[c] < start[c + 1] and placed[c] - total[c] * t <= fill_slack * (
-                    math.sqrt(total[c]) + 1
-                ):
-                    below[nbelow] = c
-                    nbelow += 1
+            nbelow = behind(ptr, start, total, placed, t, fill_slack, b, below)
             if nbelow > 0:
                 ok, px, py = _fits(p, vals[ptr[below[0]]], rng, ctx)
             if not ok:

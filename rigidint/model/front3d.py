@@ -16,6 +16,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .front import behind, uniform
+
 N_BINS = 12
 
 
@@ -63,11 +65,6 @@ def _pop(hk, size):
         _swap(hk, k, best)
         k = best
     return size
-
-
-@njit(cache=True)
-def _uniform(rng, lo, hi):
-    return lo + (hi - lo) * rng.random()
 
 
 @njit(cache=True)
@@ -172,7 +169,7 @@ def _fits(p, rr, rng, P, R, head, nxt, nc, cell, r_max, L, g_lo, g_hi, nb, rho, 
     (ok, x, y, z)."""
     pp = P[p]  # a view: no copy
     rp = R[p]
-    rho_p = rp + rr + _uniform(rng, g_lo, g_hi) * min(rr, rp)
+    rho_p = rp + rr + uniform(rng, g_lo, g_hi) * min(rr, rp)
     # the spheres near p that can touch or block the new sphere
     reach = rho_p + rr + r_max * (1 + g_hi)
     k = int(math.ceil(reach / cell))
@@ -194,13 +191,13 @@ def _fits(p, rr, rng, P, R, head, nxt, nc, cell, r_max, L, g_lo, g_hi, nb, rho, 
                         if dd < rho_p + rr + R[q] * (1 + g_hi):
                             nb[m] = q
                             m += 1
-                            rho_q = R[q] + rr + _uniform(rng, g_lo, g_hi) * min(rr, R[q])
+                            rho_q = R[q] + rr + uniform(rng, g_lo, g_hi) * min(rr, R[q])
                             if dd < rho_p + rho_q and dd > abs(rho_p - rho_q):
                                 ctc[nctc] = q
                                 rho[nctc] = rho_q
                                 nctc += 1
                     q = nxt[q]
-    wall = rr * (1 + _uniform(rng, g_lo, g_hi))
+    wall = rr * (1 + uniform(rng, g_lo, g_hi))
     lim = rr * (1 + g_lo) * (1 - 1e-12)
     best = np.empty(3)
     found = False
@@ -313,7 +310,7 @@ def place(vals, start, volume_total, W, H, D, g_lo, g_hi, balance, fill_slack, r
         vol_placed += rr * rr * rr
         left -= 1
         if first:
-            g0 = 1 + _uniform(rng, g_lo, g_hi)
+            g0 = 1 + uniform(rng, g_lo, g_hi)
             px, py, pz = rr * g0, rr * g0, rr * g0
             first = False
         P[n_placed, 0], P[n_placed, 1], P[n_placed, 2] = px, py, pz
@@ -353,13 +350,7 @@ def place(vals, start, volume_total, W, H, D, g_lo, g_hi, balance, fill_slack, r
             if ok:
                 break
             t = vol_placed / volume_total
-            nbelow = 0
-            for c2 in range(b):
-                if ptr[c2] < start[c2 + 1] and placed[c2] - total[c2] * t <= fill_slack * (
-                    math.sqrt(total[c2]) + 1
-                ):
-                    below[nbelow] = c2
-                    nbelow += 1
+            nbelow = behind(ptr, start, total, placed, t, fill_slack, b, below)
             if nbelow > 0:
                 ok, px, py, pz = _fits(
                     p,
